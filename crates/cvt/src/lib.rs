@@ -1,0 +1,1 @@
+//! meniscus-cvt (work in progress).

@@ -1,0 +1,1 @@
+//! meniscus-fields (work in progress).

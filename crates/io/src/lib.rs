@@ -1,0 +1,1 @@
+//! meniscus-io (work in progress).

@@ -1,0 +1,16 @@
+//! Closed triangle surfaces in f64: the `TriMesh` type every other meniscus crate speaks.
+//!
+//! A [`TriMesh`] is a list of `glam::DVec3` positions and `[u32; 3]` triangles. Its validating
+//! constructor ([`TriMesh::try_new`]) guarantees a closed, consistently oriented, edge-manifold
+//! surface and names the first offending element otherwise ([`MeshError`]). Measures (volume,
+//! area, components, genus), quality metrics and shape generators live in submodules.
+//!
+//! This crate knows nothing of files, velocity fields or Voronoi diagrams.
+
+mod error;
+pub mod generators;
+pub mod rng;
+mod trimesh;
+
+pub use error::MeshError;
+pub use trimesh::{Openness, TriMesh};

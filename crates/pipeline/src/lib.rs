@@ -1,0 +1,1 @@
+//! meniscus-pipeline (work in progress).

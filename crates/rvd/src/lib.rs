@@ -1,0 +1,1 @@
+//! meniscus-rvd (work in progress).

@@ -1,0 +1,1 @@
+//! meniscus-topology (work in progress).

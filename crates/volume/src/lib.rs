@@ -1,0 +1,1 @@
+//! meniscus-volume (work in progress).
