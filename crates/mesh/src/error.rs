@@ -82,6 +82,13 @@ pub enum MeshError {
         /// Number of vertices given.
         count: usize,
     },
+    /// There are more triangles than the `u32` corner numbering of
+    /// [`crate::adjacency::Adjacency`] can address (see
+    /// [`crate::adjacency::Adjacency::MAX_TRIANGLES`]).
+    TooManyTriangles {
+        /// Number of triangles given.
+        count: usize,
+    },
 }
 
 impl fmt::Display for MeshError {
@@ -140,6 +147,9 @@ impl fmt::Display for MeshError {
             }
             MeshError::TooManyVertices { count } => {
                 write!(f, "{count} vertices exceed the u32 index range")
+            }
+            MeshError::TooManyTriangles { count } => {
+                write!(f, "{count} triangles exceed the u32 corner numbering")
             }
         }
     }

@@ -7,10 +7,16 @@
 //!
 //! This crate knows nothing of files, velocity fields or Voronoi diagrams.
 
+pub mod adjacency;
 mod error;
 pub mod generators;
+pub mod measures;
+pub mod quality;
 pub mod rng;
 mod trimesh;
 
+pub use adjacency::Adjacency;
 pub use error::MeshError;
+pub use measures::{ComponentMeasures, Components, SurfaceMeasures};
+pub use quality::QualityReport;
 pub use trimesh::{Openness, TriMesh};

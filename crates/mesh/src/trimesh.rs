@@ -59,6 +59,38 @@ impl TriMesh {
         }
     }
 
+    /// The disjoint union of `parts`: their vertices and triangles one after the other, the
+    /// indices of each part shifted past the vertices before it. If every part passes
+    /// [`TriMesh::validate`], so does the union (the parts become its components; nothing
+    /// checks that they do not intersect in space). Fails with [`MeshError::TooManyVertices`]
+    /// when the vertices exceed the `u32` index range.
+    pub fn concatenate<'a>(
+        parts: impl IntoIterator<Item = &'a TriMesh>,
+    ) -> Result<Self, MeshError> {
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        for part in parts {
+            let offset = positions.len();
+            positions.extend_from_slice(&part.positions);
+            if positions.len() > u32::MAX as usize {
+                return Err(MeshError::TooManyVertices {
+                    count: positions.len(),
+                });
+            }
+            let offset = offset as u32;
+            // Saturating: an out-of-range index of a soup part stays out of range (or at u32::MAX).
+            triangles.extend(
+                part.triangles
+                    .iter()
+                    .map(|t| t.map(|v| v.saturating_add(offset))),
+            );
+        }
+        Ok(Self {
+            positions,
+            triangles,
+        })
+    }
+
     /// Checks this mesh against the rules of [`TriMesh::try_new_with`].
     pub fn validate(&self, openness: Openness) -> Result<(), MeshError> {
         validate(&self.positions, &self.triangles, openness)

@@ -1,8 +1,12 @@
-//! Shape generators for tests, fixtures and benchmarks. Every generator returns a valid closed
-//! mesh (it passes [`TriMesh::try_new`]).
+//! Geodesic spheres (the icosahedron with subdivided faces, projected onto the sphere) and
+//! the ellipsoids scaled from them.
 
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
 
+use super::{
+    GeneratorError, finish, require_finite_point, require_positive, require_vertex_budget,
+};
 use crate::TriMesh;
 
 /// A geodesic sphere: the icosahedron with each face split into `frequency²` triangles,
@@ -43,7 +47,6 @@ pub fn icosphere(center: DVec3, radius: f64, frequency: u32) -> TriMesh {
     let mut triangles = Vec::with_capacity(20 * n * n);
     for f in &faces {
         let [a, b, c] = *f;
-        let interior_start = positions.len();
         // Interior lattice points (i, j) with i, j >= 1 and i + j <= n - 1, row by row.
         let mut interior_index = vec![0u32; (n + 1) * (n + 1)];
         for i in 1..n {
@@ -55,7 +58,6 @@ pub fn icosphere(center: DVec3, radius: f64, frequency: u32) -> TriMesh {
                 positions.push(p);
             }
         }
-        let _ = interior_start;
         let index = |i: usize, j: usize| -> u32 {
             let k = n - i - j;
             match (i, j, k) {
@@ -101,6 +103,61 @@ pub fn icosphere_with_edge(center: DVec3, radius: f64, target_edge: f64) -> TriM
         hi
     };
     icosphere(center, radius, frequency.min(4096))
+}
+
+/// An axis-aligned ellipsoid: the parameters of [`ellipsoid`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EllipsoidParams {
+    /// Centre.
+    pub center: DVec3,
+    /// Semi-axis lengths along x, y and z.
+    pub semi_axes: DVec3,
+    /// Wanted mean edge length.
+    pub target_edge: f64,
+}
+
+impl Default for EllipsoidParams {
+    fn default() -> Self {
+        Self {
+            center: DVec3::ZERO,
+            semi_axes: DVec3::new(1.0, 0.75, 0.5),
+            target_edge: 0.1,
+        }
+    }
+}
+
+/// A geodesic sphere scaled by the semi-axes: triangles are stretched by the axis ratios, so
+/// keep them moderate (below about 2) where shape quality matters. The frequency is the one
+/// whose scaled mean edge is nearest `target_edge`.
+pub fn ellipsoid(params: &EllipsoidParams) -> Result<TriMesh, GeneratorError> {
+    require_finite_point("center", params.center)?;
+    require_positive("semi_axes.x", params.semi_axes.x)?;
+    require_positive("semi_axes.y", params.semi_axes.y)?;
+    require_positive("semi_axes.z", params.semi_axes.z)?;
+    require_positive("target_edge", params.target_edge)?;
+    let axes = params.semi_axes;
+    // The ellipsoid's area lies between 4π times the products of the two smallest and of the
+    // two largest semi-axes.
+    let largest = axes.max_element();
+    require_vertex_budget(
+        4.0 * std::f64::consts::PI * largest * largest,
+        params.target_edge,
+    )?;
+    const REFERENCE_FREQUENCY: u32 = 16;
+    let scaled = |mesh: TriMesh| {
+        let (mut positions, triangles) = mesh.into_parts();
+        for p in &mut positions {
+            *p = params.center + *p * axes;
+        }
+        (positions, triangles)
+    };
+    let (p, t) = scaled(icosphere(DVec3::ZERO, 1.0, REFERENCE_FREQUENCY));
+    let reference_edge = TriMesh::new_unchecked(p, t).mean_edge_length();
+    let frequency = (REFERENCE_FREQUENCY as f64 * reference_edge / params.target_edge)
+        .round()
+        .max(1.0) as u32;
+    let (positions, triangles) = scaled(icosphere(DVec3::ZERO, 1.0, frequency));
+    finish(positions, triangles)
 }
 
 /// The regular icosahedron on the unit sphere: 12 corners and 20 outward faces.
