@@ -1,0 +1,67 @@
+//! Small meshes and mesh surgery shared by the integration tests.
+
+// Each test crate uses a different subset of these helpers.
+#![allow(dead_code)]
+
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+
+/// The corners of the unit right tetrahedron.
+pub fn tetrahedron_positions() -> Vec<DVec3> {
+    vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z]
+}
+
+/// Its four outward triangles (normals −z, −y, −x, (1, 1, 1)).
+pub fn tetrahedron_triangles() -> Vec<[u32; 3]> {
+    vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]
+}
+
+/// The unit right tetrahedron as a valid closed mesh.
+pub fn tetrahedron() -> TriMesh {
+    TriMesh::try_new(tetrahedron_positions(), tetrahedron_triangles()).expect("tetrahedron")
+}
+
+/// Two tetrahedra sharing only vertex 0 (the second one is the first reflected through the
+/// origin, with its triangles reversed to stay outward): a pinch point.
+pub fn two_tetrahedra_sharing_a_vertex() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut positions = tetrahedron_positions();
+    positions.extend([-DVec3::X, -DVec3::Y, -DVec3::Z]);
+    let mut triangles = tetrahedron_triangles();
+    let mirrored = |v: u32| if v == 0 { 0 } else { v + 3 };
+    for [a, b, c] in tetrahedron_triangles() {
+        triangles.push([mirrored(a), mirrored(c), mirrored(b)]);
+    }
+    (positions, triangles)
+}
+
+/// `mesh` without the triangles listed in `removed` (a soup or a surface with boundary).
+pub fn without_triangles(mesh: &TriMesh, removed: &[usize]) -> TriMesh {
+    let triangles = mesh
+        .triangles()
+        .iter()
+        .enumerate()
+        .filter(|(t, _)| !removed.contains(t))
+        .map(|(_, tri)| *tri)
+        .collect();
+    TriMesh::new_unchecked(mesh.positions().to_vec(), triangles)
+}
+
+/// Removes triangles `first` and `second` of the closed `mesh` and joins the two holes by a
+/// triangular tube (six triangles): a handle within one component, a connected sum between
+/// two. The tube traverses each removed triangle's edges in that triangle's direction, so the
+/// result stays consistently oriented.
+pub fn joined_by_tube(mesh: &TriMesh, first: usize, second: usize) -> TriMesh {
+    let a = mesh.triangles()[first];
+    let b = mesh.triangles()[second];
+    let mut triangles = without_triangles(mesh, &[first, second]).into_parts().1;
+    // Quad i runs a_i → a_{i+1} → b_j → b_{j+1} with j = −i mod 3, so neighbouring quads share
+    // their side edges in opposite directions.
+    for i in 0..3 {
+        let j = (3 - i) % 3;
+        let (a0, a1) = (a[i], a[(i + 1) % 3]);
+        let (b0, b1) = (b[j], b[(j + 1) % 3]);
+        triangles.push([a0, a1, b0]);
+        triangles.push([a0, b0, b1]);
+    }
+    TriMesh::new_unchecked(mesh.positions().to_vec(), triangles)
+}
