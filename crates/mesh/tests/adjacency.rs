@@ -7,7 +7,7 @@ mod common;
 use std::collections::BTreeSet;
 
 use common::{
-    joined_by_tube, tetrahedron, tetrahedron_positions, tetrahedron_triangles,
+    Soup, joined_by_tube, tetrahedron, tetrahedron_positions, tetrahedron_triangles,
     two_tetrahedra_sharing_a_vertex, without_triangles,
 };
 use glam::DVec3;
@@ -304,7 +304,7 @@ fn rejects_ambiguous_connectivity() {
         edit(&mut p, &mut t);
         (p, t)
     };
-    let cases: Vec<(&str, (Vec<DVec3>, Vec<[u32; 3]>), MeshError)> = vec![
+    let cases: Vec<(&str, Soup, MeshError)> = vec![
         (
             "index out of range",
             tetra(|_, t| t[2] = [0, 3, 9]),

@@ -61,7 +61,7 @@ fn check(name: &str, mesh: &TriMesh, openness: Openness, expected: &[Topology]) 
     }
     let mut seen_triangles = vec![0; mesh.triangle_count()];
     let mut seen_vertices = vec![0; mesh.vertex_count()];
-    for c in 0..components.count() {
+    for (c, m) in measures.iter().enumerate() {
         assert!(
             components.triangles(c).windows(2).all(|w| w[0] < w[1]),
             "{name}: sorted"
@@ -80,7 +80,6 @@ fn check(name: &str, mesh: &TriMesh, openness: Openness, expected: &[Topology]) 
         for &v in components.vertices(c) {
             seen_vertices[v as usize] += 1;
         }
-        let m = &measures[c];
         assert_eq!(m.triangle_count, components.triangles(c).len(), "{name}");
         assert_eq!(m.vertex_count, components.vertices(c).len(), "{name}");
         assert_eq!(m.is_closed(), m.boundary_edge_count == 0, "{name}");

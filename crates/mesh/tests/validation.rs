@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{tetrahedron_positions, tetrahedron_triangles, two_tetrahedra_sharing_a_vertex};
+use common::{Soup, tetrahedron_positions, tetrahedron_triangles, two_tetrahedra_sharing_a_vertex};
 use glam::DVec3;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 
@@ -37,9 +37,7 @@ fn check(
     }
 }
 
-fn tetra_with(
-    edit: impl FnOnce(&mut Vec<DVec3>, &mut Vec<[u32; 3]>),
-) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+fn tetra_with(edit: impl FnOnce(&mut Vec<DVec3>, &mut Vec<[u32; 3]>)) -> Soup {
     let mut positions = tetrahedron_positions();
     let mut triangles = tetrahedron_triangles();
     edit(&mut positions, &mut triangles);
@@ -61,7 +59,7 @@ fn valid_meshes_are_accepted() {
 #[test]
 fn each_error_names_the_offending_element() {
     let closed = Openness::Closed;
-    let cases: Vec<(&str, (Vec<DVec3>, Vec<[u32; 3]>), Openness, MeshError)> = vec![
+    let cases: Vec<(&str, Soup, Openness, MeshError)> = vec![
         (
             "no vertices, no triangles",
             (vec![], vec![]),

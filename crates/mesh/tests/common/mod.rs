@@ -6,6 +6,9 @@
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
 
+/// Positions and triangles, before any check.
+pub type Soup = (Vec<DVec3>, Vec<[u32; 3]>);
+
 /// The corners of the unit right tetrahedron.
 pub fn tetrahedron_positions() -> Vec<DVec3> {
     vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z]
@@ -23,7 +26,7 @@ pub fn tetrahedron() -> TriMesh {
 
 /// Two tetrahedra sharing only vertex 0 (the second one is the first reflected through the
 /// origin, with its triangles reversed to stay outward): a pinch point.
-pub fn two_tetrahedra_sharing_a_vertex() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+pub fn two_tetrahedra_sharing_a_vertex() -> Soup {
     let mut positions = tetrahedron_positions();
     positions.extend([-DVec3::X, -DVec3::Y, -DVec3::Z]);
     let mut triangles = tetrahedron_triangles();
