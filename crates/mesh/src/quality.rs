@@ -50,7 +50,15 @@ impl TriangleQuality {
         let (la, lb, lc) = (ab.length(), bc.length(), ca.length());
         let perimeter = la + lb + lc;
         let longest = la.max(lb).max(lc);
-        let angle = |u: DVec3, v: DVec3| twice_area.atan2(u.dot(v)).to_degrees();
+        // A corner with a zero-length edge has no angle; call it 0 (atan2 would give 0 or
+        // 180 depending on the sign of a zero dot product).
+        let angle = |u: DVec3, v: DVec3| {
+            if u == DVec3::ZERO || v == DVec3::ZERO {
+                0.0
+            } else {
+                twice_area.atan2(u.dot(v)).to_degrees()
+            }
+        };
         let radius_ratio = ratio_or_zero(4.0 * twice_area * twice_area, la * lb * lc * perimeter);
         let frey_borouchaki = ratio_or_zero(2.0 * 3f64.sqrt() * twice_area, perimeter * longest);
         Self {
