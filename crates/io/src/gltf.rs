@@ -632,7 +632,8 @@ fn frame_time(
             }
         }
     }
-    if !rounded.is_finite() {
+    if layout == Layout::Sequence && !rounded.is_finite() {
+        // Beyond the f32 range: it cannot be an animation time.
         return Err(GltfError::NonFiniteTime { frame, time });
     }
     Ok(rounded)

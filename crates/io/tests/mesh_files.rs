@@ -553,3 +553,61 @@ fn unsafe_meshes_are_not_written() {
     }
     assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+#[test]
+fn blender_style_obj_with_uvs_normals_and_materials_reads_closed() {
+    // Texture coordinates differ per face at the same position (UV seams), as Blender writes
+    // them; the surface must still read as one closed cube, and the `mtllib` is not opened.
+    let mut text = String::from("# Blender\nmtllib cube.mtl\no Cube\n");
+    for [x, y, z] in CUBE_CORNERS {
+        text += &format!("v {x} {y} {z}\n");
+    }
+    for (i, _) in CUBE_QUADS.iter().enumerate() {
+        text += &format!(
+            "vt {} 0\nvt {} 1\nvt 1 {}\nvt 0 {}\nvn 0 0 {}\n",
+            i, i, i, i, i
+        );
+    }
+    text += "s off\nusemtl Material\n";
+    for (i, quad) in CUBE_QUADS.iter().enumerate() {
+        text += "f";
+        for (corner, v) in quad.iter().enumerate() {
+            text += &format!(" {}/{}/{}", v + 1, 4 * i + corner + 1, i + 1);
+        }
+        text += "\n";
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.obj");
+    fs::write(&path, text).unwrap();
+    let cube = read(&path, SurfaceKind::Closed).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((cube.vertex_count(), cube.triangle_count()), (8, 12));
+    assert_eq!(cube.signed_volume(), 1.0);
+}
+
+#[test]
+fn big_endian_ply_reads() {
+    let mut bytes = b"ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty double x\n\
+        property double y\nproperty double z\nelement face 1\n\
+        property list uchar uint vertex_indices\nend_header\n"
+        .to_vec();
+    let positions = [
+        DVec3::new(0.1, -2.5, 3.0),
+        DVec3::new(1.0, 0.0, 1e-9),
+        DVec3::Y,
+    ];
+    for p in positions {
+        for c in p.to_array() {
+            bytes.extend_from_slice(&c.to_be_bytes());
+        }
+    }
+    bytes.push(3);
+    for i in [0_u32, 1, 2] {
+        bytes.extend_from_slice(&i.to_be_bytes());
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("big.ply");
+    fs::write(&path, bytes).unwrap();
+    let mesh = read(&path, SurfaceKind::Open).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(mesh.positions(), &positions);
+    assert_eq!(mesh.triangles(), &[[0, 1, 2]]);
+}
