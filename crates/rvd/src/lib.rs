@@ -1,1 +1,73 @@
-//! meniscus-rvd (work in progress).
+//! The restricted Voronoi diagram (RVD) kernel of meniscus: the Voronoi cells of a set of
+//! seeds restricted to a triangle surface, exact, BVH-culled, parallel, in dimension 3
+//! (isotropic) or 6 (the lifted anisotropic space `(x, s·n)`), one implementation generic over
+//! the dimension `D`.
+//!
+//! - [`Surface`]: a triangle soup in `R^D`, prepared once ([`Surface::from_mesh`],
+//!   [`Surface::lifted`] with [`lift_seeds`]).
+//! - [`RestrictedVoronoi`]: seeds plus their BVH (obvhs) and nearest-first neighbour lists;
+//!   its traversals compute every piece (the convex polygon where one cell meets one
+//!   triangle) on the fly: [`RestrictedVoronoi::cvt`] (mass, centroid, energy, gradient in
+//!   one pass), [`RestrictedVoronoi::integrate`] with any [`PolygonIntegrator`],
+//!   [`RestrictedVoronoi::for_each_piece`], [`RestrictedVoronoi::pieces`] (stored, per seed)
+//!   and [`RestrictedVoronoi::combinatorics`] (cell components, Voronoi edges, dual
+//!   triangles).
+//!
+//! **The model.** Inside a triangle, `‖x − p_j‖² − ‖x − p_i‖²` is affine, so it is fixed by its
+//! values at the three corners. The kernel computes `ĝ_s(v) = ‖v − p_s‖²` at corners in f64 by
+//! one formula and takes every combinatorial decision exactly (floating-point filter, exact
+//! expansion arithmetic when uncertain) on the diagram these values define, with ties broken
+//! by symbolic perturbation in favour of the smaller seed index. That diagram differs from the
+//! real one by rounding only, and it is globally consistent: the pieces tile every triangle,
+//! shared edges and vertices are decided identically by the triangles and cells that share
+//! them, and symbolic labels (not float comparisons) identify vertices.
+//!
+//! **Determinism.** Results are the same bits for any number of threads: per-seed sums are
+//! accumulated per fixed block of triangles and merged in block order.
+
+// Fixed-size coordinate arrays are indexed by dimension throughout: index loops read best.
+#![allow(clippy::needless_range_loop)]
+
+mod clip;
+mod diagram;
+mod error;
+mod exact;
+mod integrate;
+mod piece;
+mod seeds;
+mod surface;
+
+pub use diagram::RestrictedVoronoi;
+pub use error::RvdError;
+pub use integrate::{
+    CellMoments, CvtIntegrator, CvtMoments, DensityCvtIntegrator, PolygonIntegrator,
+};
+pub use piece::{EdgeSupport, Piece, VertexLabel};
+pub use surface::{Surface, lift_point, lift_seeds, spatial_part, vertex_normals};
+
+/// A point of `R^D`.
+pub type Point<const D: usize> = [f64; D];
+
+/// Largest coordinate magnitude accepted for seeds and surface vertices (seeds are boxed in
+/// f32 for the BVH; squared distances must stay finite).
+pub const MAX_COORDINATE: f64 = 1e30;
+
+/// Tuning of the kernel. The defaults suit surfaces sampled by CVT seeds; no value changes
+/// the result, only the speed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RvdConfig {
+    /// Neighbours precomputed per seed (1 to 1024); lists are extended on demand when a
+    /// security radius is not reached.
+    pub neighbours: usize,
+    /// Seeds per BVH leaf (1 to 255).
+    pub seeds_per_leaf: usize,
+}
+
+impl Default for RvdConfig {
+    fn default() -> Self {
+        Self {
+            neighbours: 20,
+            seeds_per_leaf: 4,
+        }
+    }
+}

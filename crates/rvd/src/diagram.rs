@@ -1,0 +1,260 @@
+//! The restricted Voronoi diagram of a seed set on a surface, and its traversals.
+//!
+//! Triangles are processed in fixed blocks (parallel over blocks with rayon). In each
+//! triangle the kernel finds the seed nearest to its first corner (a walk over the neighbour
+//! lists from the previous triangle's seed, certified by the security radius, with a BVH
+//! query as fallback), clips the triangle to that seed's cell, and propagates to the seeds
+//! across the polygon's bisector edges until every cell meeting the triangle is done. Per-seed
+//! sums are accumulated per block, then merged in block order: the results do not depend on
+//! the number of threads.
+
+use rayon::prelude::*;
+
+use crate::clip::{Clipper, Tri, is_edge};
+use crate::integrate::{CvtIntegrator, CvtMoments, DensityCvtIntegrator, PolygonIntegrator};
+use crate::piece::Piece;
+use crate::seeds::{QueryScratch, SeedIndex};
+use crate::surface::squared_distance;
+use crate::{Point, RvdConfig, RvdError, Surface};
+
+/// Triangles per block: the unit of parallel work and of the fixed-order reduction.
+const BLOCK_TRIANGLES: usize = 2048;
+/// Walk steps before the nearest-seed search falls back to a BVH query.
+const MAX_WALK_STEPS: usize = 16;
+
+/// The restricted Voronoi diagram of seeds on a surface.
+///
+/// Building it sorts the seeds into a BVH and computes their neighbour lists (the
+/// "neighbour search"); the polygons are computed on demand by each traversal, so a pass
+/// costs no memory per triangle.
+pub struct RestrictedVoronoi<'s, const D: usize> {
+    surface: &'s Surface<D>,
+    seeds: SeedIndex<D>,
+    input: Vec<Point<D>>,
+}
+
+impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
+    /// Prepares the diagram of `seeds` on `surface`. Fails on an empty seed set
+    /// ([`RvdError::NoSeeds`]), a non-finite or out-of-range seed (naming it), or a bad
+    /// configuration.
+    pub fn new(
+        surface: &'s Surface<D>,
+        seeds: &[Point<D>],
+        config: &RvdConfig,
+    ) -> Result<Self, RvdError> {
+        let index = SeedIndex::build(seeds, config)?;
+        Ok(Self {
+            surface,
+            seeds: index,
+            input: seeds.to_vec(),
+        })
+    }
+
+    /// The surface.
+    pub fn surface(&self) -> &'s Surface<D> {
+        self.surface
+    }
+
+    /// The seeds, in input order.
+    pub fn seeds(&self) -> &[Point<D>] {
+        &self.input
+    }
+
+    /// Integrates `integrator` over every piece; one value per seed (input order).
+    pub fn integrate<I: PolygonIntegrator<D>>(&self, integrator: &I) -> Vec<I::Value> {
+        let n = self.seeds.len();
+        let blocks = self.block_count();
+        let partials: Vec<Vec<(u32, I::Value)>> = (0..blocks)
+            .into_par_iter()
+            .map_init(Clipper::new, |clipper, b| {
+                let mut acc = SparseAccumulator::new();
+                let mut values: Vec<I::Value> = Vec::new();
+                self.visit_block(b, clipper, |piece| {
+                    let slot = acc.slot(piece.seed);
+                    if slot == values.len() {
+                        values.push(integrator.zero());
+                    }
+                    integrator.integrate(piece, &mut values[slot]);
+                });
+                acc.keys.iter().copied().zip(values).collect()
+            })
+            .collect();
+        let mut total = vec![integrator.zero(); n];
+        for part in &partials {
+            for (seed, value) in part {
+                integrator.merge(&mut total[*seed as usize], value);
+            }
+        }
+        total
+    }
+
+    /// Mass, centroid, energy and gradient of every cell in one pass (no density).
+    pub fn cvt(&self) -> CvtMoments<D> {
+        CvtMoments::from_cells(&self.input, self.integrate(&CvtIntegrator))
+    }
+
+    /// Like [`Self::cvt`] with a density per surface vertex (see [`DensityCvtIntegrator`]).
+    pub fn cvt_with_density(
+        &self,
+        density: &DensityCvtIntegrator<'_>,
+    ) -> Result<CvtMoments<D>, RvdError> {
+        if density.len() != self.surface.points().len() {
+            return Err(RvdError::LengthMismatch {
+                what: "density",
+                expected: self.surface.points().len(),
+                found: density.len(),
+            });
+        }
+        Ok(CvtMoments::from_cells(&self.input, self.integrate(density)))
+    }
+
+    /// Calls `visit` on every piece, sequentially, triangle by triangle in triangle order
+    /// (within a triangle, in the order the propagation reaches the cells).
+    pub fn for_each_piece(&self, mut visit: impl FnMut(&Piece<'_, D>)) {
+        let blocks = self.block_count();
+        let mut clipper = Clipper::new();
+        for b in 0..blocks {
+            self.visit_block(b, &mut clipper, &mut visit);
+        }
+    }
+
+    pub(crate) fn block_count(&self) -> usize {
+        self.surface.triangle_count().div_ceil(BLOCK_TRIANGLES)
+    }
+
+    pub(crate) fn visit_block(
+        &self,
+        b: usize,
+        clipper: &mut Clipper,
+        mut visit: impl FnMut(&Piece<'_, D>),
+    ) {
+        let first = b * BLOCK_TRIANGLES;
+        let last = (first + BLOCK_TRIANGLES).min(self.surface.triangle_count());
+        let mut start: Option<u32> = None;
+        for t in first..last {
+            let tri = Tri::new(self.surface, t);
+            let s0 = match start {
+                Some(s) => self.walk_nearest(tri.corners[0], s, &mut clipper.query),
+                None => self.seeds.nearest(tri.corners[0], &mut clipper.query),
+            };
+            start = Some(s0);
+            clipper.reached.clear();
+            clipper.reached.push(s0);
+            let mut k = 0;
+            while k < clipper.reached.len() {
+                let i = clipper.reached[k];
+                k += 1;
+                clipper.clip(&tri, i, &self.seeds);
+                if clipper.poly.len() < 3 {
+                    continue;
+                }
+                {
+                    let piece = Piece {
+                        tri: &tri,
+                        seed: self.seeds.original[i as usize],
+                        seed_point: &self.seeds.points[i as usize],
+                        verts: &clipper.poly,
+                        lines: &clipper.lines,
+                        original: &self.seeds.original,
+                    };
+                    visit(&piece);
+                }
+                for v in 0..clipper.poly.len() {
+                    let code = clipper.lines[clipper.poly[v].lout as usize].code;
+                    if !is_edge(code) && !clipper.reached.contains(&code) {
+                        clipper.reached.push(code);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The internal seed nearest to `a` in the kernel's model (smallest `ĝ`, ties by input
+    /// index), walking from `start`: at each seed, every seed that could be nearer lies
+    /// within twice its distance, which its nearest-first list certifies.
+    fn walk_nearest(&self, a: &Point<D>, start: u32, query: &mut QueryScratch) -> u32 {
+        let seeds = &self.seeds;
+        let mut i = start;
+        let mut gi = squared_distance(a, &seeds.points[i as usize]);
+        for _ in 0..MAX_WALK_STEPS {
+            let pi = &seeds.points[i as usize];
+            let limit = 4.0 * gi * (1.0 + 1e-9);
+            let mut best = i;
+            let mut gb = gi;
+            let mut covered = seeds.lists_complete();
+            for &j in seeds.list(i) {
+                let pj = &seeds.points[j as usize];
+                if squared_distance(pi, pj) > limit {
+                    covered = true;
+                    break;
+                }
+                let gj = squared_distance(a, pj);
+                if gj < gb
+                    || (gj == gb && seeds.original[j as usize] < seeds.original[best as usize])
+                {
+                    best = j;
+                    gb = gj;
+                }
+            }
+            if best == i {
+                if covered {
+                    return i;
+                }
+                break;
+            }
+            i = best;
+            gi = gb;
+        }
+        seeds.nearest(a, query)
+    }
+}
+
+/// Seed → slot map of one block (open addressing), slots in first-touch order.
+struct SparseAccumulator {
+    table: Vec<u32>,
+    keys: Vec<u32>,
+    mask: usize,
+}
+
+impl SparseAccumulator {
+    fn new() -> Self {
+        Self {
+            table: vec![u32::MAX; 1024],
+            keys: Vec::new(),
+            mask: 1023,
+        }
+    }
+
+    #[inline]
+    fn slot(&mut self, seed: u32) -> usize {
+        if 2 * (self.keys.len() + 1) > self.table.len() {
+            self.grow();
+        }
+        let mut h = (seed.wrapping_mul(0x9E37_79B1) as usize) & self.mask;
+        loop {
+            let s = self.table[h];
+            if s == u32::MAX {
+                self.table[h] = self.keys.len() as u32;
+                self.keys.push(seed);
+                return self.keys.len() - 1;
+            }
+            if self.keys[s as usize] == seed {
+                return s as usize;
+            }
+            h = (h + 1) & self.mask;
+        }
+    }
+
+    fn grow(&mut self) {
+        let size = self.table.len() * 2;
+        self.table = vec![u32::MAX; size];
+        self.mask = size - 1;
+        for (slot, &seed) in self.keys.iter().enumerate() {
+            let mut h = (seed.wrapping_mul(0x9E37_79B1) as usize) & self.mask;
+            while self.table[h] != u32::MAX {
+                h = (h + 1) & self.mask;
+            }
+            self.table[h] = slot as u32;
+        }
+    }
+}

@@ -1,0 +1,144 @@
+//! The kernel against the brute-force oracle (every triangle clipped by the bisectors of
+//! every other seed): cell areas and centroids to 1e-10 relative, the same cell adjacency,
+//! the same oriented triple points, in 3-D and 6-D, on a sphere, a torus and a noisy bumpy
+//! blob.
+
+mod common;
+
+use std::collections::BTreeSet;
+
+use common::*;
+use meniscus_mesh::TriMesh;
+use meniscus_rvd::{
+    EdgeSupport, Point, RestrictedVoronoi, RvdConfig, Surface, VertexLabel, lift_seeds,
+};
+
+fn rotate_min(t: [usize; 3]) -> [usize; 3] {
+    let m = (0..3).min_by_key(|&k| t[k]).unwrap();
+    [t[m], t[(m + 1) % 3], t[(m + 2) % 3]]
+}
+
+fn check<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>], config: &RvdConfig) {
+    let rvd = RestrictedVoronoi::new(surface, seeds, config).expect("valid input");
+    let cvt = rvd.cvt();
+    let pieces = oracle(surface.points(), surface.triangles(), seeds);
+    let reference = oracle_moments(&pieces, seeds.len());
+
+    let area = surface.area();
+    let scale = {
+        let mut lo = [f64::INFINITY; D];
+        let mut hi = [f64::NEG_INFINITY; D];
+        for p in surface.points() {
+            for d in 0..D {
+                lo[d] = lo[d].min(p[d]);
+                hi[d] = hi[d].max(p[d]);
+            }
+        }
+        (0..D).map(|d| (hi[d] - lo[d]).powi(2)).sum::<f64>().sqrt()
+    };
+    for (i, ((m_ref, mom_ref), cell)) in reference.iter().zip(&cvt.cells).enumerate() {
+        assert!(
+            (cell.mass - m_ref).abs() <= 1e-10 * m_ref.max(area / seeds.len() as f64 * 1e-3),
+            "{name}: seed {i} area {} vs oracle {}",
+            cell.mass,
+            m_ref
+        );
+        if *m_ref > 0.0 {
+            for d in 0..D {
+                let c_ref = mom_ref[d] / m_ref;
+                let c = cvt.centroids[i][d];
+                assert!(
+                    (c - c_ref).abs() <= 1e-10 * scale,
+                    "{name}: seed {i} centroid[{d}] {c} vs oracle {c_ref}"
+                );
+            }
+        }
+    }
+
+    let mut adjacency = BTreeSet::new();
+    let mut triples = BTreeSet::new();
+    rvd.for_each_piece(|p| {
+        let i = p.seed();
+        for k in 0..p.len() {
+            if let EdgeSupport::Bisector(j) = p.edge_support(k) {
+                adjacency.insert((i.min(j as usize), i.max(j as usize)));
+            }
+            if let VertexLabel::TriplePoint { neighbours: [j, k] } = p.label(k) {
+                triples.insert((p.triangle(), rotate_min([i, j as usize, k as usize])));
+            }
+        }
+    });
+    let mut adjacency_ref = BTreeSet::new();
+    let mut triples_ref = BTreeSet::new();
+    for p in &pieces {
+        for &(lin, lout) in &p.lines {
+            if let Line::Seed(j) = lout {
+                adjacency_ref.insert((p.seed.min(j), p.seed.max(j)));
+            }
+            if let (Line::Seed(j), Line::Seed(k)) = (lin, lout) {
+                triples_ref.insert((p.triangle, rotate_min([p.seed, j, k])));
+            }
+        }
+    }
+    assert_eq!(adjacency, adjacency_ref, "{name}: cell adjacency");
+    assert_eq!(triples, triples_ref, "{name}: triple points");
+    assert!(
+        !triples.is_empty() || seeds.len() < 3,
+        "{name}: no triple point found"
+    );
+}
+
+fn meshes() -> Vec<(&'static str, TriMesh)> {
+    vec![
+        ("sphere", sphere(8)),
+        ("torus", torus(40, 20)),
+        ("bumpy", bumpy(8, 7)),
+    ]
+}
+
+#[test]
+fn oracle_3d() {
+    for (name, mesh) in meshes() {
+        let surface = Surface::from_mesh(&mesh).unwrap();
+        for (count, offset, seed) in [(1, 0.0, 1), (7, 0.05, 2), (60, 0.02, 3), (500, 0.01, 4)] {
+            let (points, _) = surface_points(&mesh, count, offset, seed);
+            check(
+                &format!("{name}/3d/{count}"),
+                &surface,
+                &to_points3(&points),
+                &RvdConfig::default(),
+            );
+        }
+        // Tiny neighbour lists force the on-demand extension path.
+        let (points, _) = surface_points(&mesh, 200, 0.01, 5);
+        let config = RvdConfig {
+            neighbours: 2,
+            seeds_per_leaf: 1,
+        };
+        check(
+            &format!("{name}/3d/short-lists"),
+            &surface,
+            &to_points3(&points),
+            &config,
+        );
+    }
+}
+
+#[test]
+fn oracle_6d() {
+    for (name, mesh) in meshes() {
+        let (lo, hi) = mesh.bounding_box().unwrap();
+        let s = 0.3 * (hi - lo).length();
+        let surface = Surface::lifted(&mesh, s).unwrap();
+        for (count, seed) in [(5, 11), (80, 12), (500, 13)] {
+            let (points, normals) = surface_points(&mesh, count, 0.0, seed);
+            let seeds = lift_seeds(&points, &normals, s).unwrap();
+            check(
+                &format!("{name}/6d/{count}"),
+                &surface,
+                &seeds,
+                &RvdConfig::default(),
+            );
+        }
+    }
+}
