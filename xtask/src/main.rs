@@ -1,1 +1,144 @@
-fn main() {}
+//! The meniscus runner: `cargo xtask <command>`.
+//!
+//! - `run <scenario|file.ron> [--out DIR] [--steps N] [--threads N]`: runs a scenario, writing
+//!   glTF frames and sequence, `metrics.csv`, volume plots and `summary.json`.
+//! - `check-gltf DIR`: runs the Khronos glTF-Validator on every `.glb` under DIR.
+//! - `bench advection [--out FILE]`: advection throughput, written as JSON.
+//!
+//! This is the one place that prints, reads the environment and writes files; the library
+//! crates return values and reports.
+
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
+mod bench;
+mod check_gltf;
+mod plot;
+mod run;
+mod scenario;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+const USAGE: &str = "usage: cargo xtask <command>
+
+commands:
+  run <scenario|file.ron> [--out DIR] [--steps N] [--threads N] [--quiet]
+      run a scenario of fixtures/scenarios (enright, curl-noise, rotation, ...) or a RON file;
+      writes DIR (default out/<scenario>/): sequence.glb, frames/, metrics.csv,
+      volume.svg, volume.png, summary.json
+  check-gltf DIR
+      validate every .glb under DIR with the Khronos glTF-Validator (installed on first use
+      into tools/gltf-validator/node_modules); fails on any error or warning
+  bench advection [--out FILE] [--threads N,...]
+      RK4 advection throughput in the Enright field (default target/bench/advection.json)
+";
+
+/// The workspace root (the parent of this crate's folder).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// Command-line arguments after the command name: positionals and `--flag value` pairs.
+pub struct Args {
+    positional: Vec<String>,
+    options: Vec<(String, Option<String>)>,
+}
+
+impl Args {
+    fn parse(raw: &[String], flags_without_value: &[&str]) -> Result<Self, String> {
+        let mut positional = Vec::new();
+        let mut options = Vec::new();
+        let mut iter = raw.iter();
+        while let Some(arg) = iter.next() {
+            if let Some(name) = arg.strip_prefix("--") {
+                if flags_without_value.contains(&name) {
+                    options.push((name.to_string(), None));
+                } else {
+                    let value = iter
+                        .next()
+                        .ok_or_else(|| format!("--{name} needs a value"))?;
+                    options.push((name.to_string(), Some(value.clone())));
+                }
+            } else {
+                positional.push(arg.clone());
+            }
+        }
+        Ok(Self {
+            positional,
+            options,
+        })
+    }
+
+    /// The value of `--name`, if given.
+    pub fn value(&self, name: &str) -> Option<&str> {
+        self.options
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .and_then(|(_, v)| v.as_deref())
+    }
+
+    /// Whether the flag `--name` is present.
+    pub fn flag(&self, name: &str) -> bool {
+        self.options.iter().any(|(n, _)| n == name)
+    }
+
+    /// The value of `--name` parsed, if given.
+    pub fn parsed<T: std::str::FromStr>(&self, name: &str) -> Result<Option<T>, String> {
+        self.value(name)
+            .map(|v| {
+                v.parse::<T>()
+                    .map_err(|_| format!("--{name}: cannot read {v:?}"))
+            })
+            .transpose()
+    }
+
+    /// Rejects options outside `known`.
+    fn only(&self, known: &[&str]) -> Result<(), String> {
+        match self
+            .options
+            .iter()
+            .find(|(n, _)| !known.contains(&n.as_str()))
+        {
+            Some((n, _)) => Err(format!("unknown option --{n}")),
+            None => Ok(()),
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let Some((command, rest)) = raw.split_first() else {
+        eprint!("{USAGE}");
+        return ExitCode::from(2);
+    };
+    let result = match command.as_str() {
+        "run" => Args::parse(rest, &["quiet"]).and_then(|args| {
+            args.only(&["out", "steps", "threads", "quiet"])?;
+            run::command(&args)
+        }),
+        "check-gltf" => Args::parse(rest, &[]).and_then(|args| {
+            args.only(&[])?;
+            let dir = args.positional.first().ok_or("check-gltf needs a folder")?;
+            check_gltf::check_gltf(Path::new(dir))
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        }),
+        "bench" => Args::parse(rest, &[]).and_then(|args| bench::command(&args)),
+        "help" | "--help" | "-h" => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        other => Err(format!("unknown command {other:?}\n\n{USAGE}")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
