@@ -1,0 +1,267 @@
+//! Self-intersection check of a triangle surface: a BVH (obvhs) over the triangles' boxes
+//! proposes candidate pairs, and exact orientation predicates (`robust`) decide each one, so
+//! the verdict never depends on rounding.
+//!
+//! What counts as an intersection: two triangles that share no vertex and touch at all (even
+//! at a single point); two triangles that share one vertex and meet anywhere else; two
+//! triangles that share an edge and fold onto each other (coplanar, on the same side of the
+//! edge); two triangles with the same three vertices. A degenerate triangle (collinear
+//! corners) is reported on its own, not paired.
+
+use glam::{DVec3, Vec3A};
+use meniscus_mesh::TriMesh;
+use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::builder::build_bvh2;
+use rayon::prelude::*;
+use robust::{Coord, Coord3D, orient2d, orient3d};
+
+/// What the check found.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct IntersectionReport {
+    /// Intersecting triangle pairs `(first, second)` with `first < second`, sorted.
+    pub pairs: Vec<(u32, u32)>,
+    /// Triangles whose three corners are collinear (or coincide), sorted.
+    pub degenerate: Vec<u32>,
+}
+
+impl IntersectionReport {
+    /// No intersection and no degenerate triangle.
+    pub fn is_clean(&self) -> bool {
+        self.pairs.is_empty() && self.degenerate.is_empty()
+    }
+}
+
+/// The sign of an exact predicate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sign {
+    Negative,
+    Zero,
+    Positive,
+}
+
+fn sign(x: f64) -> Sign {
+    if x > 0.0 {
+        Sign::Positive
+    } else if x < 0.0 {
+        Sign::Negative
+    } else {
+        Sign::Zero
+    }
+}
+
+fn c3(p: DVec3) -> Coord3D<f64> {
+    Coord3D {
+        x: p.x,
+        y: p.y,
+        z: p.z,
+    }
+}
+
+fn orient(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> Sign {
+    sign(orient3d(c3(a), c3(b), c3(c), c3(d)))
+}
+
+/// Finds every self-intersection of `mesh` (any soup whose indices are in range; triangles
+/// with an out-of-range index are skipped). Parallel over triangles; the report is the same
+/// for any thread count.
+pub fn self_intersections(mesh: &TriMesh) -> IntersectionReport {
+    let positions = mesh.positions();
+    let triangles: Vec<[u32; 3]> = mesh.triangles().to_vec();
+    let in_range = |t: &[u32; 3]| t.iter().all(|&v| (v as usize) < positions.len());
+    let corners = |t: usize| -> [DVec3; 3] { triangles[t].map(|v| positions[v as usize]) };
+
+    let degenerate: Vec<u32> = (0..triangles.len())
+        .filter(|&t| in_range(&triangles[t]) && is_degenerate(corners(t)))
+        .map(|t| t as u32)
+        .collect();
+    let usable: Vec<bool> = (0..triangles.len())
+        .map(|t| in_range(&triangles[t]) && degenerate.binary_search(&(t as u32)).is_err())
+        .collect();
+
+    let boxes: Vec<Aabb> = (0..triangles.len())
+        .map(|t| {
+            if usable[t] {
+                conservative_box(&corners(t))
+            } else {
+                // Far away and empty-ish: never overlaps a usable box by accident of the test
+                // below, which skips unusable triangles anyway.
+                Aabb::new(Vec3A::splat(f32::MAX), Vec3A::splat(f32::MAX))
+            }
+        })
+        .collect();
+    if boxes.is_empty() {
+        return IntersectionReport {
+            pairs: Vec::new(),
+            degenerate,
+        };
+    }
+    let mut build_time = std::time::Duration::ZERO;
+    let bvh = build_bvh2(&boxes, BvhBuildParams::fast_build(), &mut build_time);
+
+    let pairs: Vec<(u32, u32)> = (0..triangles.len())
+        .into_par_iter()
+        .flat_map_iter(|t| {
+            let mut found = Vec::new();
+            if usable[t] {
+                bvh.aabb_traverse(boxes[t], |bvh, node| {
+                    let node = &bvh.nodes[node as usize];
+                    for k in node.first_index..node.first_index + node.prim_count {
+                        let u = bvh.primitive_indices[k as usize] as usize;
+                        if u > t
+                            && usable[u]
+                            && boxes[t].intersect_aabb(&boxes[u])
+                            && triangles_intersect(
+                                triangles[t],
+                                corners(t),
+                                triangles[u],
+                                corners(u),
+                            )
+                        {
+                            found.push((t as u32, u as u32));
+                        }
+                    }
+                    true
+                });
+                found.sort_unstable();
+            }
+            found
+        })
+        .collect();
+    IntersectionReport { pairs, degenerate }
+}
+
+/// An f32 box that contains the f64 triangle: each bound rounded outwards.
+fn conservative_box(corners: &[DVec3; 3]) -> Aabb {
+    let lo = corners[0].min(corners[1]).min(corners[2]);
+    let hi = corners[0].max(corners[1]).max(corners[2]);
+    let down = |x: f64| {
+        let f = x as f32;
+        if f as f64 > x { f.next_down() } else { f }
+    };
+    let up = |x: f64| {
+        let f = x as f32;
+        if (f as f64) < x { f.next_up() } else { f }
+    };
+    Aabb::new(
+        Vec3A::new(down(lo.x), down(lo.y), down(lo.z)),
+        Vec3A::new(up(hi.x), up(hi.y), up(hi.z)),
+    )
+}
+
+/// Collinear or coincident corners, decided exactly: every axis projection is degenerate.
+fn is_degenerate([a, b, c]: [DVec3; 3]) -> bool {
+    (0..3).all(|axis| projected_orient(a, b, c, axis) == Sign::Zero)
+}
+
+/// `orient2d` of the points with coordinate `axis` dropped.
+fn projected_orient(a: DVec3, b: DVec3, c: DVec3, axis: usize) -> Sign {
+    let p = |v: DVec3| {
+        let (x, y) = match axis {
+            0 => (v.y, v.z),
+            1 => (v.z, v.x),
+            _ => (v.x, v.y),
+        };
+        Coord { x, y }
+    };
+    sign(orient2d(p(a), p(b), p(c)))
+}
+
+/// Exact test of two non-degenerate triangles given with their vertex indices.
+fn triangles_intersect(ti: [u32; 3], a: [DVec3; 3], tj: [u32; 3], b: [DVec3; 3]) -> bool {
+    let shared: Vec<(usize, usize)> = (0..3)
+        .flat_map(|i| (0..3).filter(move |&j| ti[i] == tj[j]).map(move |j| (i, j)))
+        .collect();
+    match shared.len() {
+        0 => {
+            (0..3).any(|k| segment_meets_triangle(a[k], a[(k + 1) % 3], b))
+                || (0..3).any(|k| segment_meets_triangle(b[k], b[(k + 1) % 3], a))
+        }
+        1 => {
+            // The edges opposite the shared vertex decide (see the module documentation).
+            let (i, j) = shared[0];
+            segment_meets_triangle(a[(i + 1) % 3], a[(i + 2) % 3], b)
+                || segment_meets_triangle(b[(j + 1) % 3], b[(j + 2) % 3], a)
+        }
+        2 => {
+            // Shared edge (p, q); the third corners fold onto each other only when coplanar
+            // and on the same side of the edge.
+            let (i0, _) = shared[0];
+            let (i1, _) = shared[1];
+            let p = a[i0];
+            let q = a[i1];
+            let c = a[3 - i0 - i1];
+            let j_other = (0..3)
+                .find(|j| !shared.iter().any(|s| s.1 == *j))
+                .unwrap_or(0);
+            let d = b[j_other];
+            if orient(a[0], a[1], a[2], d) != Sign::Zero {
+                return false;
+            }
+            // A point off the common plane: along the axis of the normal's largest component.
+            let normal = (a[1] - a[0]).cross(a[2] - a[0]);
+            let axis = normal.abs().max_position();
+            let mut off = p;
+            off[axis] += 1.0 + p[axis].abs();
+            let side_c = orient(p, q, off, c);
+            let side_d = orient(p, q, off, d);
+            side_c == side_d && side_c != Sign::Zero
+        }
+        _ => true,
+    }
+}
+
+/// Whether the closed segment `[p, q]` meets the closed, non-degenerate triangle `t`.
+fn segment_meets_triangle(p: DVec3, q: DVec3, t: [DVec3; 3]) -> bool {
+    let [a, b, c] = t;
+    let op = orient(a, b, c, p);
+    let oq = orient(a, b, c, q);
+    if op != Sign::Zero && op == oq {
+        return false;
+    }
+    if op == Sign::Zero && oq == Sign::Zero {
+        return coplanar_segment_meets_triangle(p, q, t);
+    }
+    // The segment crosses (or touches) the plane at one point; the line through p and q
+    // passes through the closed triangle iff the three edge orientations do not disagree.
+    let s = [orient(p, q, a, b), orient(p, q, b, c), orient(p, q, c, a)];
+    !(s.contains(&Sign::Positive) && s.contains(&Sign::Negative))
+}
+
+/// The coplanar case, in the axis projection where the triangle stays non-degenerate (an
+/// affine bijection of the plane, so every relation is kept exactly).
+fn coplanar_segment_meets_triangle(p: DVec3, q: DVec3, t: [DVec3; 3]) -> bool {
+    let [a, b, c] = t;
+    let Some(axis) = (0..3).find(|&axis| projected_orient(a, b, c, axis) != Sign::Zero) else {
+        return false;
+    };
+    let o = |u: DVec3, v: DVec3, w: DVec3| projected_orient(u, v, w, axis);
+    let inside = |x: DVec3| {
+        let s = [o(a, b, x), o(b, c, x), o(c, a, x)];
+        !(s.contains(&Sign::Positive) && s.contains(&Sign::Negative))
+    };
+    if inside(p) || inside(q) {
+        return true;
+    }
+    (0..3).any(|k| segments_meet_2d(p, q, t[k], t[(k + 1) % 3], axis))
+}
+
+/// Whether the closed segments `[p, q]` and `[r, s]` of one plane meet (projection `axis`).
+fn segments_meet_2d(p: DVec3, q: DVec3, r: DVec3, s: DVec3, axis: usize) -> bool {
+    let o = |u: DVec3, v: DVec3, w: DVec3| projected_orient(u, v, w, axis);
+    let (d1, d2, d3, d4) = (o(r, s, p), o(r, s, q), o(p, q, r), o(p, q, s));
+    let opposite = |x: Sign, y: Sign| {
+        (x == Sign::Positive && y == Sign::Negative) || (x == Sign::Negative && y == Sign::Positive)
+    };
+    if opposite(d1, d2) && opposite(d3, d4) {
+        return true;
+    }
+    // Collinear contacts: a point on the other segment (collinear and within its box).
+    let within = |u: DVec3, v: DVec3, x: DVec3| {
+        (0..3).all(|k| x[k] >= u[k].min(v[k]) && x[k] <= u[k].max(v[k]))
+    };
+    (d1 == Sign::Zero && within(r, s, p))
+        || (d2 == Sign::Zero && within(r, s, q))
+        || (d3 == Sign::Zero && within(p, q, r))
+        || (d4 == Sign::Zero && within(p, q, s))
+}

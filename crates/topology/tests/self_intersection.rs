@@ -1,0 +1,162 @@
+//! The self-intersection check against hand-made configurations and against an all-pairs
+//! brute force on random soups.
+
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+use meniscus_mesh::generators::{TorusParams, icosphere, torus};
+use meniscus_mesh::rng::SplitMix64;
+use meniscus_topology::intersection::self_intersections;
+
+/// Runs the check on `mesh` and compares the pairs and degenerate triangles found.
+fn check(mesh: &TriMesh, pairs: &[(u32, u32)], degenerate: &[u32]) {
+    let report = self_intersections(mesh);
+    assert_eq!(report.pairs, pairs, "pairs");
+    assert_eq!(report.degenerate, degenerate, "degenerate triangles");
+}
+
+fn soup(points: &[[f64; 3]], triangles: &[[u32; 3]]) -> TriMesh {
+    TriMesh::new_unchecked(
+        points.iter().map(|p| DVec3::from_array(*p)).collect(),
+        triangles.to_vec(),
+    )
+}
+
+#[test]
+fn closed_surfaces_are_clean() {
+    for mesh in [
+        icosphere(DVec3::ZERO, 1.0, 12),
+        torus(&TorusParams {
+            target_edge: 0.05,
+            ..TorusParams::default()
+        })
+        .expect("torus"),
+    ] {
+        check(&mesh, &[], &[]);
+    }
+}
+
+#[test]
+fn hand_made_configurations() {
+    let flat = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    // Disjoint, parallel planes.
+    let mut p = flat.to_vec();
+    p.extend(flat.iter().map(|v| [v[0], v[1], 0.5]));
+    check(&soup(&p, &[[0, 1, 2], [3, 4, 5]]), &[], &[]);
+    // A triangle piercing another.
+    let pierce = [[0.2, 0.2, -1.0], [0.3, 0.2, 1.0], [0.2, 0.3, 1.0]];
+    let mut p = flat.to_vec();
+    p.extend(pierce);
+    check(&soup(&p, &[[0, 1, 2], [3, 4, 5]]), &[(0, 1)], &[]);
+    // Touching at a single point (a corner of the second lies inside the first).
+    let touch = [[0.25, 0.25, 0.0], [0.25, 0.25, 1.0], [0.5, 0.25, 1.0]];
+    let mut p = flat.to_vec();
+    p.extend(touch);
+    check(&soup(&p, &[[0, 1, 2], [3, 4, 5]]), &[(0, 1)], &[]);
+    // Sharing one vertex and nothing else: clean. Sharing one vertex and crossing: found.
+    let p = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [-1.0, 0.0, 1.0],
+        [0.5, 0.5, -1.0],
+        [0.5, 0.5, 1.0],
+    ];
+    check(&soup(&p, &[[0, 1, 2], [0, 3, 4]]), &[], &[]);
+    check(&soup(&p, &[[0, 1, 2], [0, 5, 6]]), &[(0, 1)], &[]);
+    // Sharing an edge: a hinge is clean, a fold onto the same side is found, opposite
+    // coplanar sides are clean.
+    let p = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.5, 1.0, 0.0],
+        [0.5, 0.5, 1.0],
+        [0.5, 0.5, 0.0],
+        [0.5, -1.0, 0.0],
+    ];
+    check(&soup(&p, &[[0, 1, 2], [1, 0, 3]]), &[], &[]);
+    check(&soup(&p, &[[0, 1, 2], [1, 0, 4]]), &[(0, 1)], &[]);
+    check(&soup(&p, &[[0, 1, 2], [1, 0, 5]]), &[], &[]);
+    // Coplanar overlap without shared vertices, and a degenerate triangle.
+    let p = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.1, 0.1, 0.0],
+        [0.2, 0.1, 0.0],
+        [0.1, 0.2, 0.0],
+        [0.0, 0.0, 5.0],
+        [1.0, 0.0, 5.0],
+        [2.0, 0.0, 5.0],
+    ];
+    check(
+        &soup(&p, &[[0, 1, 2], [3, 4, 5], [6, 7, 8]]),
+        &[(0, 1)],
+        &[2],
+    );
+}
+
+#[test]
+fn two_overlapping_spheres_intersect_along_a_curve() {
+    let a = icosphere(DVec3::ZERO, 1.0, 8);
+    let b = icosphere(DVec3::new(1.0, 0.0, 0.0), 1.0, 8);
+    let (mut p, mut t) = a.into_parts();
+    let offset = p.len() as u32;
+    let (pb, tb) = b.into_parts();
+    p.extend(pb);
+    t.extend(tb.into_iter().map(|tri| tri.map(|v| v + offset)));
+    let mesh = TriMesh::new_unchecked(p, t);
+    let report = self_intersections(&mesh);
+    assert!(report.pairs.len() > 20, "found {}", report.pairs.len());
+    let n = 20 * 64;
+    assert!(
+        report
+            .pairs
+            .iter()
+            .all(|&(i, j)| (i as usize) < n && (j as usize) >= n)
+    );
+}
+
+/// All pairs against the BVH-culled search, on random small triangles in a box (many
+/// near-contacts, shared vertices by reuse of indices).
+#[test]
+fn agrees_with_all_pairs_on_random_soups() {
+    let mut rng = SplitMix64::new(7);
+    for round in 0..20 {
+        let n_points = 60;
+        let points: Vec<DVec3> = (0..n_points)
+            .map(|_| {
+                // A coarse lattice makes exact coplanarity and collinearity common.
+                let q = |r: &mut SplitMix64| (r.uniform(0.0, 8.0).floor()) / 8.0;
+                DVec3::new(q(&mut rng), q(&mut rng), q(&mut rng))
+            })
+            .collect();
+        let triangles: Vec<[u32; 3]> = (0..80)
+            .map(|_| {
+                let mut pick = || (rng.next_u64() % n_points as u64) as u32;
+                [pick(), pick(), pick()]
+            })
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        let mesh = TriMesh::new_unchecked(points, triangles.clone());
+        let report = self_intersections(&mesh);
+        let mut brute = Vec::new();
+        for i in 0..triangles.len() {
+            for j in i + 1..triangles.len() {
+                let single = TriMesh::new_unchecked(
+                    mesh.positions().to_vec(),
+                    vec![triangles[i], triangles[j]],
+                );
+                let r = self_intersections(&single);
+                if !r.pairs.is_empty() {
+                    brute.push((i as u32, j as u32));
+                }
+            }
+        }
+        let brute: Vec<(u32, u32)> = brute
+            .into_iter()
+            .filter(|(i, j)| !report.degenerate.contains(i) && !report.degenerate.contains(j))
+            .collect();
+        assert_eq!(report.pairs, brute, "round {round}");
+    }
+}
