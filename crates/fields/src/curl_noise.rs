@@ -64,7 +64,10 @@ impl ElTopoCurlNoiseField {
     }
 
     /// `ψ`, `∇ψ` and (when `want_hessian`) the Hessian of `ψ`, in world coordinates.
-    #[allow(clippy::needless_range_loop, reason = "tensor indices read best as indices")]
+    #[allow(
+        clippy::needless_range_loop,
+        reason = "tensor indices read best as indices"
+    )]
     fn potential_derivatives(&self, x: DVec3, want_hessian: bool) -> (f64, DVec3, DMat3) {
         let p = eltopo_noise_point(x);
         let (n, gp, hp) = if want_hessian {

@@ -14,6 +14,11 @@
 //! generator: the same seed gives the same noise on every platform. The lattice repeats with
 //! period 256 along every axis.
 
+#![allow(
+    clippy::needless_range_loop,
+    reason = "per-axis tensor loops read best with indices"
+)]
+
 use glam::{DMat3, DVec3};
 
 use crate::rng::SplitMix64;
@@ -78,18 +83,18 @@ impl PerlinNoise {
 
     /// The 3D noise value at `p`.
     pub fn value3(&self, p: DVec3) -> f64 {
-        self.eval::<3, false>(p.to_array()).0
+        self.eval_gradient::<3>(p.to_array()).0
     }
 
     /// The 3D noise value and gradient at `p`.
     pub fn gradient3(&self, p: DVec3) -> (f64, DVec3) {
-        let (value, gradient, _) = self.eval::<3, false>(p.to_array());
+        let (value, gradient) = self.eval_gradient::<3>(p.to_array());
         (value, DVec3::from_array(gradient))
     }
 
     /// The 3D noise value, gradient and Hessian at `p` (the matrix is symmetric).
     pub fn hessian3(&self, p: DVec3) -> (f64, DVec3, DMat3) {
-        let (value, gradient, h) = self.eval::<3, true>(p.to_array());
+        let (value, gradient, h) = self.eval_hessian::<3>(p.to_array());
         (
             value,
             DVec3::from_array(gradient),
@@ -99,13 +104,13 @@ impl PerlinNoise {
 
     /// The 4D noise value and gradient at `p`.
     pub fn gradient4(&self, p: [f64; 4]) -> NoiseGradient<4> {
-        let (value, gradient, _) = self.eval::<4, false>(p);
+        let (value, gradient) = self.eval_gradient::<4>(p);
         NoiseGradient { value, gradient }
     }
 
     /// The 4D noise value, gradient and Hessian at `p`.
     pub fn hessian4(&self, p: [f64; 4]) -> NoiseHessian<4> {
-        let (value, gradient, hessian) = self.eval::<4, true>(p);
+        let (value, gradient, hessian) = self.eval_hessian::<4>(p);
         NoiseHessian {
             value,
             gradient,
@@ -113,77 +118,122 @@ impl PerlinNoise {
         }
     }
 
-    /// Value, gradient and (when `HESSIAN`) Hessian of the `D`-dimensional noise, `D >= 2`.
+    /// Cell index, fraction, fade and fade derivatives of one coordinate.
     ///
-    /// A non-finite coordinate gives a NaN value (the cell fraction is NaN); it never panics.
-    #[allow(clippy::needless_range_loop, reason = "tensor indices read best as indices")]
-    fn eval<const D: usize, const HESSIAN: bool>(
-        &self,
-        p: [f64; D],
-    ) -> (f64, [f64; D], [[f64; D]; D]) {
-        let gradient_count = D << (D - 1);
-        let sign_mask = (1usize << (D - 1)) - 1;
+    /// A non-finite coordinate gives a NaN fraction (`as i64` saturates, NaN gives 0; the mask
+    /// keeps the lattice period 256): the noise is then NaN, never a panic.
+    #[inline]
+    fn lattice(x: f64) -> (usize, f64, f64, f64, f64) {
+        let floor = x.floor();
+        let f = x - floor;
+        let cell = ((floor as i64) & (TABLE_SIZE as i64 - 1)) as usize;
+        let fade = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
+        let fade_d1 = 30.0 * f * f * (f - 1.0) * (f - 1.0);
+        let fade_d2 = 60.0 * f * (f - 1.0) * (2.0 * f - 1.0);
+        (cell, f, fade, fade_d1, fade_d2)
+    }
 
+    /// The hash of a lattice corner and the dot product of its gradient vector with the
+    /// offset from the corner; the gradient vector goes into `gvec`.
+    #[inline]
+    fn corner<const D: usize>(
+        &self,
+        cell: &[usize; D],
+        frac: &[f64; D],
+        corner: usize,
+        gvec: &mut [f64; D],
+    ) -> f64 {
+        let mut hash = 0usize;
+        for d in 0..D {
+            let bit = (corner >> d) & 1;
+            hash = self.perm[hash + ((cell[d] + bit) & (TABLE_SIZE - 1))] as usize;
+        }
+        // Coordinate `zero_axis` is 0, the others ±1 by successive sign bits.
+        let g = hash % (D << (D - 1));
+        let zero_axis = g >> (D - 1);
+        let signs = g & ((1usize << (D - 1)) - 1);
+        let mut sign_bit = 0;
+        let mut dot = 0.0;
+        for d in 0..D {
+            if d == zero_axis {
+                gvec[d] = 0.0;
+            } else {
+                gvec[d] = if (signs >> sign_bit) & 1 == 1 {
+                    -1.0
+                } else {
+                    1.0
+                };
+                sign_bit += 1;
+                let offset = frac[d] - ((corner >> d) & 1) as f64;
+                dot += gvec[d] * offset;
+            }
+        }
+        dot
+    }
+
+    /// Value and gradient of the `D`-dimensional noise, `2 <= D <= 4`, by interpolating the
+    /// corner values (and the corner gradient vectors) one axis at a time.
+    fn eval_gradient<const D: usize>(&self, p: [f64; D]) -> (f64, [f64; D]) {
+        const { assert!(D >= 2 && D <= 4) };
+        let mut cell = [0usize; D];
+        let mut frac = [0.0f64; D];
+        let mut fade = [0.0f64; D];
+        let mut fade_d1 = [0.0f64; D];
+        for d in 0..D {
+            (cell[d], frac[d], fade[d], fade_d1[d], _) = Self::lattice(p[d]);
+        }
+        let mut value = [0.0f64; 16];
+        let mut grad = [[0.0f64; D]; 16];
+        for corner in 0..(1usize << D) {
+            value[corner] = self.corner(&cell, &frac, corner, &mut grad[corner]);
+        }
+        // Pairs (2i, 2i+1) differ in the lowest remaining corner bit, i.e. axis d.
+        let mut count = 1usize << D;
+        for d in 0..D {
+            count /= 2;
+            for i in 0..count {
+                let (v0, v1) = (value[2 * i], value[2 * i + 1]);
+                let (g0, g1) = (grad[2 * i], grad[2 * i + 1]);
+                let mut g = [0.0f64; D];
+                for a in 0..D {
+                    g[a] = g0[a] + fade[d] * (g1[a] - g0[a]);
+                }
+                g[d] += fade_d1[d] * (v1 - v0);
+                value[i] = v0 + fade[d] * (v1 - v0);
+                grad[i] = g;
+            }
+        }
+        (value[0], grad[0])
+    }
+
+    /// Value, gradient and Hessian of the `D`-dimensional noise, `D >= 2`, as a sum over corners
+    /// of weight × dot product, differentiated term by term.
+    fn eval_hessian<const D: usize>(&self, p: [f64; D]) -> (f64, [f64; D], [[f64; D]; D]) {
         let mut cell = [0usize; D];
         let mut frac = [0.0f64; D];
         let mut fade = [0.0f64; D];
         let mut fade_d1 = [0.0f64; D];
         let mut fade_d2 = [0.0f64; D];
         for d in 0..D {
-            let floor = p[d].floor();
-            let f = p[d] - floor;
-            // `as i64` saturates (NaN gives 0); the mask keeps the lattice period 256.
-            cell[d] = ((floor as i64) & (TABLE_SIZE as i64 - 1)) as usize;
-            frac[d] = f;
-            fade[d] = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
-            fade_d1[d] = 30.0 * f * f * (f - 1.0) * (f - 1.0);
-            fade_d2[d] = 60.0 * f * (f - 1.0) * (2.0 * f - 1.0);
+            (cell[d], frac[d], fade[d], fade_d1[d], fade_d2[d]) = Self::lattice(p[d]);
         }
 
         let mut value = 0.0;
         let mut grad = [0.0f64; D];
         let mut hess = [[0.0f64; D]; D];
         for corner in 0..(1usize << D) {
-            let mut hash = 0usize;
+            let mut gvec = [0.0f64; D];
+            let dot = self.corner(&cell, &frac, corner, &mut gvec);
+            // Weights: fade on the axes where the corner is the upper one, 1 − fade elsewhere.
             let mut w = [0.0f64; D];
             let mut dw = [0.0f64; D];
             let mut ddw = [0.0f64; D];
-            let mut offset = [0.0f64; D];
             for d in 0..D {
-                let bit = (corner >> d) & 1;
-                hash = self.perm[hash + ((cell[d] + bit) & (TABLE_SIZE - 1))] as usize;
-                if bit == 1 {
-                    w[d] = fade[d];
-                    dw[d] = fade_d1[d];
-                    ddw[d] = fade_d2[d];
-                    offset[d] = frac[d] - 1.0;
+                if (corner >> d) & 1 == 1 {
+                    (w[d], dw[d], ddw[d]) = (fade[d], fade_d1[d], fade_d2[d]);
                 } else {
-                    w[d] = 1.0 - fade[d];
-                    dw[d] = -fade_d1[d];
-                    ddw[d] = -fade_d2[d];
-                    offset[d] = frac[d];
+                    (w[d], dw[d], ddw[d]) = (1.0 - fade[d], -fade_d1[d], -fade_d2[d]);
                 }
-            }
-
-            // The gradient vector: coordinate `zero_axis` is 0, the others ±1 by sign bits.
-            let g = hash % gradient_count;
-            let zero_axis = g >> (D - 1);
-            let signs = g & sign_mask;
-            let mut gvec = [0.0f64; D];
-            let mut sign_bit = 0;
-            for (d, gd) in gvec.iter_mut().enumerate() {
-                if d != zero_axis {
-                    *gd = if (signs >> sign_bit) & 1 == 1 {
-                        -1.0
-                    } else {
-                        1.0
-                    };
-                    sign_bit += 1;
-                }
-            }
-            let mut dot = 0.0;
-            for d in 0..D {
-                dot += gvec[d] * offset[d];
             }
 
             let weight = product_except(&w, D, D);
@@ -193,24 +243,21 @@ impl PerlinNoise {
                 dweight[a] = dw[a] * product_except(&w, a, D);
                 grad[a] += dweight[a] * dot + weight * gvec[a];
             }
-            if HESSIAN {
-                for a in 0..D {
-                    for b in a..D {
-                        let ddweight = if a == b {
-                            ddw[a] * product_except(&w, a, D)
-                        } else {
-                            dw[a] * dw[b] * product_except(&w, a, b)
-                        };
-                        hess[a][b] += ddweight * dot + dweight[a] * gvec[b] + dweight[b] * gvec[a];
-                    }
+            for a in 0..D {
+                for b in a..D {
+                    let ddweight = if a == b {
+                        ddw[a] * product_except(&w, a, D)
+                    } else {
+                        dw[a] * dw[b] * product_except(&w, a, b)
+                    };
+                    hess[a][b] += ddweight * dot + dweight[a] * gvec[b] + dweight[b] * gvec[a];
                 }
             }
         }
-        if HESSIAN {
-            for a in 0..D {
-                for b in 0..a {
-                    hess[a][b] = hess[b][a];
-                }
+        // Only the upper triangle was summed: the Hessian is symmetric by construction.
+        for a in 0..D {
+            for b in 0..a {
+                hess[a][b] = hess[b][a];
             }
         }
         (value, grad, hess)

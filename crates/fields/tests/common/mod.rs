@@ -63,7 +63,11 @@ impl Region {
                         for a in 0..3 {
                             let cell = 1 + (rng.next_u64() % (dims[a] as u64 - 2)) as usize;
                             // Half-cell pieces (0.1, 0.4) or (0.6, 0.9) of the cell.
-                            let half = if rng.next_u64() % 2 == 0 { 0.0 } else { 0.5 };
+                            let half = if rng.next_u64().is_multiple_of(2) {
+                                0.0
+                            } else {
+                                0.5
+                            };
                             local[a] = cell as f64 + half + rng.uniform(0.1, 0.4);
                         }
                         g.origin() + g.spacing() * local
