@@ -71,8 +71,48 @@ impl Adjacency {
     /// everything geometric (collinear or coincident positions, repeated triangles of opposite
     /// orientation): [`TriMesh::validate`] is the full check.
     pub fn try_new(mesh: &TriMesh) -> Result<Self, MeshError> {
-        let triangles = mesh.triangles();
-        let vertex_count = mesh.vertex_count();
+        let mut adjacency = Self::default();
+        adjacency.rebuild(mesh)?;
+        Ok(adjacency)
+    }
+
+    /// Rebuilds this adjacency for `mesh` (typically the next time step's surface), reusing
+    /// its allocations; fails as [`Adjacency::try_new`] does, leaving the adjacency of an
+    /// empty mesh (no vertex, no triangle) behind.
+    pub fn rebuild(&mut self, mesh: &TriMesh) -> Result<(), MeshError> {
+        let result = self.fill(mesh);
+        if result.is_err() {
+            self.clear();
+        }
+        result
+    }
+
+    fn clear(&mut self) {
+        self.edges.clear();
+        self.edge_triangles.clear();
+        self.triangle_edges.clear();
+        self.triangle_neighbors.clear();
+        self.fan_offsets.clear();
+        self.fan_offsets.push(0);
+        self.fan_triangles.clear();
+        self.ring_offsets.clear();
+        self.ring_offsets.push(0);
+        self.ring_vertices.clear();
+        self.ring_edges.clear();
+        self.boundary_edge_count = 0;
+    }
+
+    fn fill(&mut self, mesh: &TriMesh) -> Result<(), MeshError> {
+        self.fill_parts(mesh.vertex_count(), mesh.triangles())
+    }
+
+    /// Builds the adjacency of `triangles` over `vertex_count` vertices into `self` (left
+    /// partly filled on error: callers clear or discard it).
+    pub(crate) fn fill_parts(
+        &mut self,
+        vertex_count: usize,
+        triangles: &[[u32; 3]],
+    ) -> Result<(), MeshError> {
         if vertex_count > u32::MAX as usize {
             return Err(MeshError::TooManyVertices {
                 count: vertex_count,
@@ -83,35 +123,23 @@ impl Adjacency {
                 count: triangles.len(),
             });
         }
-        let fan_offsets = count_corners(triangles, vertex_count)?;
-        let corners = corners_by_vertex(triangles, &fan_offsets);
-        let edge_tables = build_edges(triangles, &fan_offsets, &corners)?;
-        let triangle_neighbors =
-            neighbors_across_edges(&edge_tables.triangle_edges, &edge_tables.edge_triangles);
-        let fans = build_fans(
-            triangles,
-            &fan_offsets,
-            &corners,
-            &edge_tables.triangle_edges,
-            &triangle_neighbors,
-        )?;
-        let boundary_edge_count = edge_tables
+        count_corners(triangles, vertex_count, &mut self.fan_offsets)?;
+        // The fan slots first hold each vertex's corners (3 t + k) in triangle order; the fan
+        // walk then overwrites them with the triangles in fan order.
+        scatter_corners(triangles, &self.fan_offsets, &mut self.fan_triangles);
+        build_edges(triangles, self)?;
+        neighbors_across_edges(
+            &self.triangle_edges,
+            &self.edge_triangles,
+            &mut self.triangle_neighbors,
+        );
+        build_fans(triangles, self)?;
+        self.boundary_edge_count = self
             .edge_triangles
             .iter()
             .filter(|pair| pair.contains(&Self::NONE))
             .count();
-        Ok(Self {
-            edges: edge_tables.edges,
-            edge_triangles: edge_tables.edge_triangles,
-            triangle_edges: edge_tables.triangle_edges,
-            triangle_neighbors,
-            fan_offsets,
-            fan_triangles: fans.triangles,
-            ring_offsets: fans.ring_offsets,
-            ring_vertices: fans.ring_vertices,
-            ring_edges: fans.ring_edges,
-            boundary_edge_count,
-        })
+        Ok(())
     }
 
     /// Number of vertices (including unreferenced ones).
@@ -249,13 +277,36 @@ impl Adjacency {
     }
 }
 
+impl Default for Adjacency {
+    /// The adjacency of an empty mesh: a buffer for [`Adjacency::rebuild`].
+    fn default() -> Self {
+        Self {
+            edges: Vec::new(),
+            edge_triangles: Vec::new(),
+            triangle_edges: Vec::new(),
+            triangle_neighbors: Vec::new(),
+            fan_offsets: vec![0],
+            fan_triangles: Vec::new(),
+            ring_offsets: vec![0],
+            ring_vertices: Vec::new(),
+            ring_edges: Vec::new(),
+            boundary_edge_count: 0,
+        }
+    }
+}
+
 fn some_unless_none(index: u32) -> Option<u32> {
     (index != Adjacency::NONE).then_some(index)
 }
 
 /// CSR offsets of the corners of each vertex, after checking indices and repeated corners.
-fn count_corners(triangles: &[[u32; 3]], vertex_count: usize) -> Result<Vec<u32>, MeshError> {
-    let mut offsets = vec![0u32; vertex_count + 1];
+fn count_corners(
+    triangles: &[[u32; 3]],
+    vertex_count: usize,
+    offsets: &mut Vec<u32>,
+) -> Result<(), MeshError> {
+    offsets.clear();
+    offsets.resize(vertex_count + 1, 0);
     for (t, tri) in triangles.iter().enumerate() {
         if let Some(&vertex) = tri.iter().find(|&&v| v as usize >= vertex_count) {
             return Err(MeshError::IndexOutOfRange {
@@ -275,13 +326,14 @@ fn count_corners(triangles: &[[u32; 3]], vertex_count: usize) -> Result<Vec<u32>
     for v in 0..vertex_count {
         offsets[v + 1] += offsets[v];
     }
-    Ok(offsets)
+    Ok(())
 }
 
 /// The corners (`3 t + k`) of each vertex, in increasing triangle order.
-fn corners_by_vertex(triangles: &[[u32; 3]], offsets: &[u32]) -> Vec<u32> {
+fn scatter_corners(triangles: &[[u32; 3]], offsets: &[u32], corners: &mut Vec<u32>) {
     let mut fill: Vec<u32> = offsets[..offsets.len() - 1].to_vec();
-    let mut corners = vec![0u32; 3 * triangles.len()];
+    corners.clear();
+    corners.resize(3 * triangles.len(), 0);
     for (t, tri) in triangles.iter().enumerate() {
         for (k, &v) in tri.iter().enumerate() {
             let slot = &mut fill[v as usize];
@@ -289,13 +341,6 @@ fn corners_by_vertex(triangles: &[[u32; 3]], offsets: &[u32]) -> Vec<u32> {
             *slot += 1;
         }
     }
-    corners
-}
-
-struct EdgeTables {
-    edges: Vec<[u32; 2]>,
-    edge_triangles: Vec<[u32; 2]>,
-    triangle_edges: Vec<[u32; 3]>,
 }
 
 /// One triangle seen from a vertex `a`: the other end `b` of one of its two edges at `a`.
@@ -308,17 +353,21 @@ struct EdgeSide {
 }
 
 /// Numbers the edges in lexicographic order and checks each is shared by at most two
-/// triangles of opposite directions.
-fn build_edges(
-    triangles: &[[u32; 3]],
-    offsets: &[u32],
-    corners: &[u32],
-) -> Result<EdgeTables, MeshError> {
+/// triangles of opposite directions; fills the edge tables of `out` from its corners.
+fn build_edges(triangles: &[[u32; 3]], out: &mut Adjacency) -> Result<(), MeshError> {
     let none = Adjacency::NONE;
+    let offsets = &out.fan_offsets;
+    let corners = &out.fan_triangles;
+    let edges = &mut out.edges;
+    let edge_triangles = &mut out.edge_triangles;
+    edges.clear();
+    edge_triangles.clear();
     // A closed surface has 3/2 edges per triangle; a boundary adds a few.
-    let mut edges = Vec::with_capacity(3 * triangles.len() / 2 + 16);
-    let mut edge_triangles = Vec::with_capacity(edges.capacity());
-    let mut triangle_edges = vec![[none; 3]; triangles.len()];
+    edges.reserve(3 * triangles.len() / 2 + 16);
+    edge_triangles.reserve(3 * triangles.len() / 2 + 16);
+    let triangle_edges = &mut out.triangle_edges;
+    triangle_edges.clear();
+    triangle_edges.resize(triangles.len(), [none; 3]);
     let mut sides: Vec<EdgeSide> = Vec::with_capacity(32);
     for a in 0..offsets.len() - 1 {
         sides.clear();
@@ -379,55 +428,48 @@ fn build_edges(
             edge_triangles.push([forward, backward]);
         }
     }
-    Ok(EdgeTables {
-        edges,
-        edge_triangles,
-        triangle_edges,
-    })
+    Ok(())
 }
 
 fn neighbors_across_edges(
     triangle_edges: &[[u32; 3]],
     edge_triangles: &[[u32; 2]],
-) -> Vec<[u32; 3]> {
-    triangle_edges
-        .iter()
-        .enumerate()
-        .map(|(t, local)| {
-            local.map(|e| {
-                let [first, second] = edge_triangles[e as usize];
-                if first == t as u32 { second } else { first }
-            })
+    neighbors: &mut Vec<[u32; 3]>,
+) {
+    neighbors.clear();
+    neighbors.extend(triangle_edges.iter().enumerate().map(|(t, local)| {
+        local.map(|e| {
+            let [first, second] = edge_triangles[e as usize];
+            if first == t as u32 { second } else { first }
         })
-        .collect()
+    }));
 }
 
-struct Fans {
-    triangles: Vec<u32>,
-    ring_offsets: Vec<u32>,
-    ring_vertices: Vec<u32>,
-    ring_edges: Vec<u32>,
-}
-
-/// Orders each vertex's triangles into one fan by walking across the edges at the vertex.
-fn build_fans(
-    triangles: &[[u32; 3]],
-    fan_offsets: &[u32],
-    corners: &[u32],
-    triangle_edges: &[[u32; 3]],
-    triangle_neighbors: &[[u32; 3]],
-) -> Result<Fans, MeshError> {
+/// Orders each vertex's triangles into one fan by walking across the edges at the vertex,
+/// overwriting the corners in `out.fan_triangles` with the fan's triangles, and fills the
+/// one-rings.
+fn build_fans(triangles: &[[u32; 3]], out: &mut Adjacency) -> Result<(), MeshError> {
     let none = Adjacency::NONE;
-    let vertex_count = fan_offsets.len() - 1;
-    let mut fans = Fans {
-        triangles: Vec::with_capacity(corners.len()),
-        ring_offsets: Vec::with_capacity(vertex_count + 1),
-        ring_vertices: Vec::with_capacity(corners.len()),
-        ring_edges: Vec::with_capacity(corners.len()),
-    };
-    fans.ring_offsets.push(0);
+    let vertex_count = out.fan_offsets.len() - 1;
+    let triangle_edges = &out.triangle_edges;
+    let triangle_neighbors = &out.triangle_neighbors;
+    let fan_slots = &mut out.fan_triangles;
+    let ring_offsets = &mut out.ring_offsets;
+    let ring_vertices = &mut out.ring_vertices;
+    let ring_edges = &mut out.ring_edges;
+    ring_offsets.clear();
+    ring_offsets.reserve(vertex_count + 1);
+    ring_offsets.push(0);
+    ring_vertices.clear();
+    ring_vertices.reserve(fan_slots.len());
+    ring_edges.clear();
+    ring_edges.reserve(fan_slots.len());
+    let mut own: Vec<u32> = Vec::with_capacity(32);
     for v in 0..vertex_count {
-        let own = &corners[fan_offsets[v] as usize..fan_offsets[v + 1] as usize];
+        let range = out.fan_offsets[v] as usize..out.fan_offsets[v + 1] as usize;
+        own.clear();
+        own.extend_from_slice(&fan_slots[range.clone()]);
+        let fan = &mut fan_slots[range];
         if let Some(&first) = own.first() {
             // An open fan starts where the edge leaving v has no triangle before it.
             let start = own
@@ -440,15 +482,15 @@ fn build_fans(
             let mut visited = 0;
             loop {
                 let tri = triangles[t];
-                fans.triangles.push(t as u32);
-                fans.ring_vertices.push(tri[(k + 1) % 3]);
-                fans.ring_edges.push(triangle_edges[t][k]);
+                fan[visited] = t as u32;
+                ring_vertices.push(tri[(k + 1) % 3]);
+                ring_edges.push(triangle_edges[t][k]);
                 visited += 1;
                 let arriving = (k + 2) % 3;
                 let next = triangle_neighbors[t][arriving];
                 if next == none {
-                    fans.ring_vertices.push(tri[arriving]);
-                    fans.ring_edges.push(triangle_edges[t][arriving]);
+                    ring_vertices.push(tri[arriving]);
+                    ring_edges.push(triangle_edges[t][arriving]);
                     break;
                 }
                 if next == start_triangle || visited >= own.len() {
@@ -464,7 +506,7 @@ fn build_fans(
                 return Err(MeshError::NonManifoldVertex { vertex: v });
             }
         }
-        fans.ring_offsets.push(fans.ring_vertices.len() as u32);
+        ring_offsets.push(ring_vertices.len() as u32);
     }
-    Ok(fans)
+    Ok(())
 }

@@ -3,6 +3,7 @@
 use glam::DVec3;
 
 use crate::MeshError;
+use crate::adjacency::Adjacency;
 
 /// Whether a validating constructor accepts boundary edges.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -234,6 +235,41 @@ fn validate(
             return Err(MeshError::DegenerateTriangle { triangle: t });
         }
     }
+    if connectivity_is_valid(positions.len(), triangles, openness) {
+        return Ok(());
+    }
+    first_connectivity_error(positions.len(), triangles, openness)
+}
+
+/// The fast path: true when the adjacency builds and shows every remaining rule (no repeated
+/// triangle, closed if asked, no unreferenced vertex) holds. False when anything is amiss or
+/// the adjacency cannot be built; the slow path then finds the canonical first error.
+fn connectivity_is_valid(vertex_count: usize, triangles: &[[u32; 3]], openness: Openness) -> bool {
+    let mut adjacency = Adjacency::default();
+    if adjacency.fill_parts(vertex_count, triangles).is_err() {
+        return false;
+    }
+    if openness == Openness::Closed && !adjacency.is_closed() {
+        return false;
+    }
+    if (0..vertex_count).any(|v| adjacency.vertex_triangles(v).is_empty()) {
+        return false;
+    }
+    // A repeat of the same orientation already broke the adjacency; one of the opposite
+    // orientation is the triangle across all three edges.
+    !adjacency
+        .triangle_neighbors()
+        .iter()
+        .any(|n| n[0] != Adjacency::NONE && n[0] == n[1] && n[1] == n[2])
+}
+
+/// The slow path: the first rule broken in the documented order (repeated triangles, then
+/// edges in lexicographic order, then unreferenced vertices, then vertex fans).
+fn first_connectivity_error(
+    vertex_count: usize,
+    triangles: &[[u32; 3]],
+    openness: Openness,
+) -> Result<(), MeshError> {
     // Repeated triangles: sort the vertex sets; equal neighbours repeat.
     let mut sets: Vec<([u32; 3], usize)> = triangles
         .iter()
@@ -303,7 +339,7 @@ fn validate(
     }
     // Vertex fans: the link of each vertex (edges opposite to it) must be one cycle (closed)
     // or one cycle or path (with boundary).
-    let n = positions.len();
+    let n = vertex_count;
     let mut incident_count = vec![0u32; n + 1];
     for tri in triangles {
         for &v in tri {
@@ -363,4 +399,53 @@ fn link_is_single_fan(edges: &mut [(u32, u32)]) -> bool {
         }
     }
     visited == edges.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generators::icosphere;
+    use crate::rng::SplitMix64;
+
+    /// The fast path accepts exactly what the slow path accepts, on random damage of a small
+    /// sphere (removed, flipped, repeated and extra triangles, merged vertices, loose vertices).
+    #[test]
+    fn fast_and_slow_connectivity_checks_agree() {
+        let sphere = icosphere(DVec3::ZERO, 1.0, 2);
+        let mut rng = SplitMix64::new(42);
+        let mut accepted = [0usize; 2];
+        for _ in 0..2000 {
+            let mut triangles = sphere.triangles().to_vec();
+            let mut vertex_count = sphere.vertex_count();
+            for _ in 0..1 + rng.next_u64() % 2 {
+                let t = (rng.next_u64() % triangles.len() as u64) as usize;
+                let v = (rng.next_u64() % vertex_count as u64) as u32;
+                match rng.next_u64() % 7 {
+                    0 => {
+                        triangles.remove(t);
+                    }
+                    1 => triangles[t].swap(0, 1),
+                    2 => triangles.push(triangles[t]),
+                    3 => triangles.push([triangles[t][0], triangles[t][2], triangles[t][1]]),
+                    4 => triangles.push([triangles[t][1], triangles[t][0], v]),
+                    5 => vertex_count += 1,
+                    _ => triangles[t][0] = v,
+                }
+            }
+            let has_repeated_index = triangles
+                .iter()
+                .any(|&[a, b, c]| a == b || b == c || c == a);
+            if has_repeated_index {
+                continue;
+            }
+            for openness in [Openness::Closed, Openness::AllowBoundary] {
+                let fast = connectivity_is_valid(vertex_count, &triangles, openness);
+                let slow = first_connectivity_error(vertex_count, &triangles, openness);
+                assert_eq!(fast, slow.is_ok(), "{slow:?}");
+                accepted[usize::from(fast)] += 1;
+            }
+        }
+        // Both outcomes occur, so the comparison is not vacuous.
+        assert!(accepted[0] > 100 && accepted[1] > 100, "{accepted:?}");
+    }
 }

@@ -382,3 +382,34 @@ fn accepts_what_only_geometry_forbids() {
     assert_eq!(adjacency.vertex_neighbors(0), &[1, 2]);
     assert_eq!(adjacency.vertex_triangles(0), &[0, 1]);
 }
+
+#[test]
+fn rebuild_reuses_and_matches_try_new() {
+    let sphere = icosphere(DVec3::ZERO, 1.0, 5);
+    let ring = torus(&TorusParams {
+        target_edge: 0.2,
+        ..Default::default()
+    })
+    .unwrap();
+    let mut adjacency = Adjacency::default();
+    assert_eq!(
+        (
+            adjacency.vertex_count(),
+            adjacency.triangle_count(),
+            adjacency.edge_count()
+        ),
+        (0, 0, 0)
+    );
+    for mesh in [&sphere, &ring, &sphere] {
+        adjacency.rebuild(mesh).unwrap();
+        assert_eq!(adjacency, Adjacency::try_new(mesh).unwrap());
+    }
+    // A failed rebuild leaves the empty adjacency, not a half-built one.
+    let (positions, triangles) = two_tetrahedra_sharing_a_vertex();
+    let pinched = TriMesh::new_unchecked(positions, triangles);
+    assert_eq!(
+        adjacency.rebuild(&pinched),
+        Err(MeshError::NonManifoldVertex { vertex: 0 })
+    );
+    assert_eq!(adjacency, Adjacency::default());
+}

@@ -239,3 +239,19 @@ fn boundary_is_accepted_when_allowed() {
         }),
     );
 }
+
+#[test]
+fn a_pillow_of_opposite_triangles_is_a_repeat() {
+    // Combinatorially closed (each edge has two opposite triangles), but the same triangle
+    // twice.
+    check(
+        "pillow",
+        vec![DVec3::ZERO, DVec3::X, DVec3::Y],
+        vec![[0, 1, 2], [0, 2, 1]],
+        Openness::Closed,
+        Err(MeshError::RepeatedTriangle {
+            first: 0,
+            triangle: 1,
+        }),
+    );
+}
