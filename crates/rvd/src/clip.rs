@@ -136,17 +136,21 @@ impl Clipper {
         self.cell = i;
         let gi = tri.corners.map(|c| squared_distance(c, pi));
         self.gi = gi;
-        self.lines.clear();
-        for m in 0..3 {
-            let mut row = [0.0; 3];
-            row[m] = 1.0;
-            self.lines.push(Line {
-                row,
-                abs: 1.0,
-                g: [0.0; 3],
-                code: FIRST_EDGE_CODE + m as u32,
-            });
+        // The three edge lines stay at indices 0, 1, 2 from piece to piece.
+        if self.lines.len() < 3 {
+            self.lines.clear();
+            for m in 0..3 {
+                let mut row = [0.0; 3];
+                row[m] = 1.0;
+                self.lines.push(Line {
+                    row,
+                    abs: 1.0,
+                    g: [0.0; 3],
+                    code: FIRST_EDGE_CODE + m as u32,
+                });
+            }
         }
+        self.lines.truncate(3);
         self.poly.clear();
         // Corner m: the edge arriving from corner m−1 lies on λ_{m+1} = 0, the edge leaving
         // to corner m+1 on λ_{m+2} = 0 (counter-clockwise).
@@ -164,7 +168,6 @@ impl Clipper {
         }
         let r_t2 = gi[0].max(gi[1]).max(gi[2]);
         let mut stop = self.stop_bound(r_t2);
-
         let mut pos = 0usize;
         let mut ext: Option<usize> = None;
         while let Some(j) = self.neighbour_at(seeds, i, pos, &mut ext) {
@@ -188,7 +191,9 @@ impl Clipper {
                     self.poly.clear();
                     return;
                 }
-                Cut::Changed => stop = self.stop_bound(r_t2),
+                Cut::Changed => {
+                    stop = self.stop_bound(r_t2);
+                }
             }
         }
     }
@@ -271,8 +276,44 @@ impl Clipper {
     /// Sutherland–Hodgman step by one bisector line.
     fn cut<const D: usize>(&mut self, tri: &Tri<'_, D>, line: Line, seeds: &SeedIndex<D>) -> Cut {
         let n = self.poly.len();
+        if n > 64 {
+            return self.cut_large(tri, line, seeds);
+        }
+        let mut inside = 0u64;
+        for (k, v) in self.poly.iter().enumerate() {
+            let s = line.row[0] * v.lam[0] + line.row[1] * v.lam[1] + line.row[2] * v.lam[2];
+            let b = line.abs * v.err + FILTER_FLOOR;
+            let side = if s > b {
+                true
+            } else if s < -b {
+                false
+            } else {
+                exact_side(&self.lines, self.gi, self.cell, v, &line, &seeds.original) > 0
+            };
+            inside |= (side as u64) << k;
+        }
+        let all = if n == 64 { u64::MAX } else { (1u64 << n) - 1 };
+        if inside == all {
+            return Cut::Unchanged;
+        }
+        if inside == 0 {
+            return Cut::Empty;
+        }
         self.sides.clear();
-        let mut inside = 0usize;
+        self.sides.extend((0..n).map(|k| inside >> k & 1 == 1));
+        self.rebuild(tri, line, seeds);
+        Cut::Changed
+    }
+
+    /// [`Self::cut`] for polygons of more than 64 vertices (pathological inputs only).
+    #[cold]
+    fn cut_large<const D: usize>(
+        &mut self,
+        tri: &Tri<'_, D>,
+        line: Line,
+        seeds: &SeedIndex<D>,
+    ) -> Cut {
+        self.sides.clear();
         for v in &self.poly {
             let s = line.row[0] * v.lam[0] + line.row[1] * v.lam[1] + line.row[2] * v.lam[2];
             let b = line.abs * v.err + FILTER_FLOOR;
@@ -283,15 +324,22 @@ impl Clipper {
             } else {
                 exact_side(&self.lines, self.gi, self.cell, v, &line, &seeds.original) > 0
             };
-            inside += side as usize;
             self.sides.push(side);
         }
-        if inside == n {
+        let inside = self.sides.iter().filter(|&&s| s).count();
+        if inside == self.poly.len() {
             return Cut::Unchanged;
         }
         if inside == 0 {
             return Cut::Empty;
         }
+        self.rebuild(tri, line, seeds);
+        Cut::Changed
+    }
+
+    /// Sutherland–Hodgman rebuild of the polygon from `self.sides`.
+    fn rebuild<const D: usize>(&mut self, tri: &Tri<'_, D>, line: Line, seeds: &SeedIndex<D>) {
+        let n = self.poly.len();
         let new_line = self.lines.len() as u32;
         self.lines.push(line);
         self.next.clear();
@@ -311,7 +359,6 @@ impl Clipper {
             }
         }
         std::mem::swap(&mut self.poly, &mut self.next);
-        Cut::Changed
     }
 
     /// The vertex where lines `lin` (incoming) and `lout` (outgoing) meet.
@@ -395,6 +442,8 @@ fn exact_row(line: &Line, gi: [f64; 3]) -> [Expansion; 3] {
 
 const ONES: [f64; 3] = [1.0; 3];
 
+#[cold]
+#[inline(never)]
 /// Exact side of vertex `v` (in the polygon of internal cell `cell`) of `line`: +1 inside
 /// (closer to the cell's seed in the perturbed model), −1 outside.
 fn exact_side(
@@ -446,6 +495,8 @@ fn exact_side(
     s * w
 }
 
+#[cold]
+#[inline(never)]
 /// Barycentric coordinates of the intersection of two lines, from exact homogeneous
 /// coordinates (for ill-conditioned intersections).
 fn exact_vertex(lines: &[Line], gi: [f64; 3], lin: u32, lout: u32) -> [f64; 3] {

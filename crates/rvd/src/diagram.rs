@@ -133,9 +133,23 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
         let mut start: Option<u32> = None;
         for t in first..last {
             let tri = Tri::new(self.surface, t);
-            let s0 = match start {
-                Some(s) => self.walk_nearest(tri.corners[0], s, &mut clipper.query),
-                None => self.seeds.nearest(tri.corners[0], &mut clipper.query),
+            // Any seed whose cell meets the triangle can start the propagation: first try the
+            // previous triangle's (neighbouring triangles usually share it), else the seed
+            // nearest to the first corner.
+            let tried = start.filter(|&s| {
+                clipper.clip(&tri, s, &self.seeds);
+                clipper.poly.len() >= 3
+            });
+            let s0 = match tried {
+                Some(s) => s,
+                None => {
+                    let s = match start {
+                        Some(s) => self.walk_nearest(tri.corners[0], s, &mut clipper.query),
+                        None => self.seeds.nearest(tri.corners[0], &mut clipper.query),
+                    };
+                    clipper.clip(&tri, s, &self.seeds);
+                    s
+                }
             };
             start = Some(s0);
             clipper.reached.clear();
@@ -143,8 +157,10 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             let mut k = 0;
             while k < clipper.reached.len() {
                 let i = clipper.reached[k];
+                if k > 0 {
+                    clipper.clip(&tri, i, &self.seeds);
+                }
                 k += 1;
-                clipper.clip(&tri, i, &self.seeds);
                 if clipper.poly.len() < 3 {
                     continue;
                 }

@@ -142,6 +142,24 @@ impl<const D: usize> PolygonIntegrator<D> for CvtIntegrator {
 
     #[inline]
     fn integrate(&self, piece: &Piece<'_, D>, value: &mut CellMoments<D>) {
+        if piece.is_whole_triangle() {
+            // The whole triangle: closed forms with d_m = corner_m − p.
+            let area = piece.tri.area;
+            let p = piece.seed_point;
+            let [a, b, c] = piece.tri.corners;
+            let mut sq = 0.0;
+            let mut sum2 = 0.0;
+            for d in 0..D {
+                let (da, db, dc) = (a[d] - p[d], b[d] - p[d], c[d] - p[d]);
+                let s = da + db + dc;
+                value.moment[d] += area * s / 3.0;
+                sq += da * da + db * db + dc * dc;
+                sum2 += s * s;
+            }
+            value.mass += area;
+            value.energy += area * (sq + sum2) / 12.0;
+            return;
+        }
         let [m0, mx, my, mxx, mxy, myy] = chart_moments(piece);
         let scale = piece.tri.area;
         let [a, b, c] = piece.tri.corners;

@@ -59,7 +59,8 @@ pub struct RvdConfig {
     /// Neighbours precomputed per seed (1 to 1024); lists are extended on demand when a
     /// security radius is not reached.
     pub neighbours: usize,
-    /// Seeds per BVH leaf (1 to 255).
+    /// Seeds per BVH primitive: runs of this many consecutive seeds in Morton order share
+    /// one box (1 to 255).
     pub seeds_per_leaf: usize,
 }
 
@@ -67,7 +68,7 @@ impl Default for RvdConfig {
     fn default() -> Self {
         Self {
             neighbours: 20,
-            seeds_per_leaf: 4,
+            seeds_per_leaf: 8,
         }
     }
 }

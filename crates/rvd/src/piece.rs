@@ -96,6 +96,11 @@ impl<'a, const D: usize> Piece<'a, D> {
         self.verts.is_empty()
     }
 
+    /// Whether the piece is the whole triangle (the cell contains it).
+    pub fn is_whole_triangle(&self) -> bool {
+        self.verts.len() == 3 && self.verts.iter().all(|v| v.lin < 3 && v.lout < 3)
+    }
+
     /// Barycentric coordinates of vertex `k` with respect to the triangle's corners.
     pub fn barycentric(&self, k: usize) -> [f64; 3] {
         self.verts[k].lam

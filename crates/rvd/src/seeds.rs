@@ -35,6 +35,8 @@ pub(crate) struct SeedIndex<const D: usize> {
     /// Internal index → input index.
     pub(crate) original: Vec<u32>,
     bvh: Bvh2,
+    /// Seeds per BVH primitive: bucket `b` holds internal seeds `b·bucket ..`.
+    bucket: usize,
     /// `k` nearest neighbours of each seed (internal indices), nearest first, `k` per seed.
     lists: Vec<u32>,
     k: usize,
@@ -43,7 +45,7 @@ pub(crate) struct SeedIndex<const D: usize> {
 /// Reusable buffers of one worker for BVH queries.
 #[derive(Default)]
 pub(crate) struct QueryScratch {
-    stack: Vec<(f64, u32)>,
+    pub(crate) stack: Vec<(f64, u32)>,
     pub(crate) best: Vec<(f64, u32, u32)>,
 }
 
@@ -68,7 +70,22 @@ impl<const D: usize> SeedIndex<D> {
                 field: "neighbours",
             });
         }
-        let boxes: Vec<Aabb> = seeds.iter().map(outward_box).collect();
+        // Internal order: Morton order of the first three coordinates (ties by input index),
+        // so that runs of internal indices are spatially compact. Buckets of consecutive
+        // seeds are the primitives of the BVH.
+        let original = morton_order(seeds);
+        let points: Vec<Point<D>> = original.iter().map(|&o| seeds[o as usize]).collect();
+        let bucket = config.seeds_per_leaf.clamp(1, 255);
+        let boxes: Vec<Aabb> = points
+            .chunks(bucket)
+            .map(|members| {
+                members
+                    .iter()
+                    .map(outward_box)
+                    .reduce(|a, b| a.union(&b))
+                    .expect("non-empty bucket")
+            })
+            .collect();
         let params = BvhBuildParams {
             pre_split: false,
             ploc_search_distance: PlocSearchDistance::Minimum,
@@ -76,19 +93,16 @@ impl<const D: usize> SeedIndex<D> {
             reinsertion_batch_ratio: 0.0,
             post_collapse_reinsertion_batch_ratio_multiplier: 0.0,
             sort_precision: SortPrecision::U64,
-            max_prims_per_leaf: config.seeds_per_leaf.clamp(1, 255) as u32,
+            max_prims_per_leaf: 1,
             collapse_traversal_cost: 1.0,
         };
-        let mut bvh = build_bvh2(&boxes, params, &mut Duration::default());
-        let original = std::mem::take(&mut bvh.primitive_indices);
-        let points: Vec<Point<D>> = original.iter().map(|&o| seeds[o as usize]).collect();
-        // Leaves now index the internal order directly.
-        bvh.primitive_indices = (0..original.len() as u32).collect();
+        let bvh = build_bvh2(&boxes, params, &mut Duration::default());
         let k = config.neighbours.min(seeds.len() - 1);
         let mut index = Self {
             points,
             original,
             bvh,
+            bucket,
             lists: Vec::new(),
             k,
         };
@@ -116,6 +130,12 @@ impl<const D: usize> SeedIndex<D> {
         self.k
     }
 
+    /// Every seed's `k` nearest neighbours, bucket by bucket: the seeds of a bucket (a run of
+    /// the internal order, hence spatially compact) share one BVH traversal that gathers
+    /// every seed within a radius `r` of the bucket's box; each member then selects its `k`
+    /// nearest among these candidates. The selection is exact whenever the `k`-th distance is
+    /// at most `r` (any other seed is farther than `r`); otherwise that member falls back to a
+    /// full k-nearest query. `r` is carried from bucket to bucket.
     fn build_lists(&self) -> Vec<u32> {
         let n = self.points.len();
         let k = self.k;
@@ -123,30 +143,125 @@ impl<const D: usize> SeedIndex<D> {
         if k == 0 {
             return lists;
         }
-        const CHUNK: usize = 1024;
+        const BUCKET: usize = 32;
+        const CHUNK: usize = 64 * BUCKET;
         lists.par_chunks_mut(CHUNK * k).enumerate().for_each_init(
-            QueryScratch::default,
+            ListScratch::<D>::default,
             |scratch, (c, out)| {
                 let first = c * CHUNK;
-                let mut previous: Option<(u32, f64)> = None;
-                for (r, slot) in out.chunks_mut(k).enumerate() {
-                    let i = (first + r) as u32;
-                    let p = &self.points[i as usize];
-                    // Warm start: the k-th neighbour of the previous seed bounds ours.
-                    let bound = previous.map_or(f64::INFINITY, |(q, dk)| {
-                        let step = squared_distance(p, &self.points[q as usize]).sqrt();
-                        let r = dk.sqrt() + step;
-                        r * r * (1.0 + 1e-9)
-                    });
-                    self.knn(p, Some(i), k, bound, scratch);
-                    for (dst, &(_, _, j)) in slot.iter_mut().zip(&scratch.best) {
-                        *dst = j;
+                let last = (first + CHUNK).min(n);
+                let mut radius: Option<f64> = None;
+                let mut b0 = first;
+                while b0 < last {
+                    // Grow the bucket while its box stays within the current radius estimate
+                    // (so the gathered candidates stay few).
+                    let mut lo = [f64::INFINITY; 3];
+                    let mut hi = [f64::NEG_INFINITY; 3];
+                    let mut b1 = b0;
+                    while b1 < last && b1 - b0 < BUCKET {
+                        let p = &self.points[b1];
+                        let mut nlo = lo;
+                        let mut nhi = hi;
+                        for a in 0..3 {
+                            nlo[a] = nlo[a].min(p[a]);
+                            nhi[a] = nhi[a].max(p[a]);
+                        }
+                        let diag2: f64 = (0..3).map(|a| (nhi[a] - nlo[a]).powi(2)).sum();
+                        if b1 > b0 && radius.is_some_and(|r| diag2 > r * r) {
+                            break;
+                        }
+                        lo = nlo;
+                        hi = nhi;
+                        b1 += 1;
                     }
-                    previous = scratch.best.last().map(|&(d, _, _)| (i, d));
+                    let r = match radius {
+                        Some(r) => r,
+                        None => {
+                            let p = &self.points[b0];
+                            self.knn(p, Some(b0 as u32), k, f64::INFINITY, &mut scratch.query);
+                            let dk = scratch.query.best.last().map_or(0.0, |b| b.0).sqrt();
+                            let diag = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f64>().sqrt();
+                            dk + diag
+                        }
+                    };
+                    self.gather(
+                        &lo,
+                        &hi,
+                        r * r,
+                        &mut scratch.candidates,
+                        &mut scratch.query.stack,
+                    );
+                    let mut widest = 0.0f64;
+                    let r2 = r * r;
+                    scratch.coords.clear();
+                    scratch
+                        .coords
+                        .extend(scratch.candidates.iter().map(|&j| self.points[j as usize]));
+                    for i in b0..b1 {
+                        let p = &self.points[i];
+                        let near = &mut scratch.near;
+                        near.clear();
+                        // Distances to all candidates (a tight loop), keeping those within r.
+                        for (&j, q) in scratch.candidates.iter().zip(&scratch.coords) {
+                            let d = squared_distance(p, q);
+                            if d <= r2 && j as usize != i {
+                                near.push((d, self.original[j as usize], j));
+                            }
+                        }
+                        let slot = &mut out[(i - first) * k..(i - first + 1) * k];
+                        if near.len() >= k {
+                            near.select_nth_unstable_by(k - 1, cmp_candidates);
+                            let best = &mut near[..k];
+                            best.sort_unstable_by(cmp_candidates);
+                            for (dst, e) in slot.iter_mut().zip(best.iter()) {
+                                *dst = e.2;
+                            }
+                            widest = widest.max(best[k - 1].0);
+                        } else {
+                            self.knn(p, Some(i as u32), k, f64::INFINITY, &mut scratch.query);
+                            for (dst, e) in slot.iter_mut().zip(&scratch.query.best) {
+                                *dst = e.2;
+                            }
+                            widest = widest.max(scratch.query.best.last().map_or(0.0, |b| b.0));
+                        }
+                    }
+                    // Next bucket: a little more than this one needed.
+                    radius = Some(widest.sqrt() * 1.15);
+                    b0 = b1;
                 }
             },
         );
         lists
+    }
+
+    /// All seeds whose box lies within squared distance `r2` of the box `[lo, hi]`.
+    fn gather(
+        &self,
+        lo: &[f64; 3],
+        hi: &[f64; 3],
+        r2: f64,
+        out: &mut Vec<u32>,
+        stack: &mut Vec<(f64, u32)>,
+    ) {
+        out.clear();
+        stack.clear();
+        if self.bvh.nodes.is_empty() {
+            return;
+        }
+        let limit = r2 * (1.0 + BOX_SLACK);
+        stack.push((0.0, 0));
+        while let Some((_, node)) = stack.pop() {
+            let nd = &self.bvh.nodes[node as usize];
+            if box_box_distance(lo, hi, &nd.aabb) > limit {
+                continue;
+            }
+            if nd.is_leaf() {
+                out.extend(self.leaf_seeds(nd));
+            } else {
+                stack.push((0.0, nd.first_index));
+                stack.push((0.0, nd.first_index + 1));
+            }
+        }
     }
 
     /// The `k` nearest seeds of `q` (excluding internal seed `exclude`), in
@@ -176,7 +291,7 @@ impl<const D: usize> SeedIndex<D> {
             }
             let n = &self.bvh.nodes[node as usize];
             if n.is_leaf() {
-                for j in n.first_index..n.first_index + n.prim_count {
+                for j in self.leaf_seeds(n) {
                     if Some(j) == exclude {
                         continue;
                     }
@@ -216,11 +331,117 @@ impl<const D: usize> SeedIndex<D> {
         }
     }
 
+    /// The internal seeds of a leaf (its buckets are consecutive in the internal order only
+    /// when it holds one bucket, which the build parameters guarantee).
+    #[inline]
+    fn leaf_seeds(&self, leaf: &obvhs::bvh2::node::Bvh2Node) -> std::ops::Range<u32> {
+        let b = self.bvh.primitive_indices[leaf.first_index as usize] as usize;
+        let start = b * self.bucket;
+        let end = (start + self.bucket * leaf.prim_count as usize).min(self.points.len());
+        start as u32..end as u32
+    }
+
     /// The internal index of the seed nearest to `q` (ties by original index).
     pub(crate) fn nearest(&self, q: &Point<D>, scratch: &mut QueryScratch) -> u32 {
         self.knn(q, None, 1, f64::INFINITY, scratch);
         scratch.best[0].2
     }
+}
+
+/// Input indices sorted by the Morton code of the first three coordinates (quantised to 21
+/// bits per axis in the bounding box), ties by index: an LSD radix sort, stable.
+fn morton_order<const D: usize>(seeds: &[Point<D>]) -> Vec<u32> {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in seeds {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let scale: [f64; 3] = std::array::from_fn(|a| {
+        let w = hi[a] - lo[a];
+        if w > 0.0 {
+            ((1u64 << 21) - 1) as f64 / w
+        } else {
+            0.0
+        }
+    });
+    let spread = |v: u64| -> u64 {
+        let mut x = v & 0x1f_ffff;
+        x = (x | x << 32) & 0x1f_0000_0000_ffff;
+        x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+        x = (x | x << 2) & 0x1249_2492_4924_9249;
+        x
+    };
+    let mut keys: Vec<(u64, u32)> = seeds
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let q: [u64; 3] = std::array::from_fn(|a| ((p[a] - lo[a]) * scale[a]) as u64);
+            (
+                spread(q[0]) | spread(q[1]) << 1 | spread(q[2]) << 2,
+                i as u32,
+            )
+        })
+        .collect();
+    let mut other = keys.clone();
+    const BITS: u32 = 11;
+    for pass in 0..6 {
+        let shift = pass * BITS;
+        let mut count = [0usize; 1 << BITS];
+        for &(k, _) in &keys {
+            count[((k >> shift) & ((1 << BITS) - 1)) as usize] += 1;
+        }
+        let mut sum = 0;
+        for c in &mut count {
+            let n = *c;
+            *c = sum;
+            sum += n;
+        }
+        for &e in &keys {
+            let d = ((e.0 >> shift) & ((1 << BITS) - 1)) as usize;
+            other[count[d]] = e;
+            count[d] += 1;
+        }
+        std::mem::swap(&mut keys, &mut other);
+    }
+    keys.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Scratch of the list builder.
+#[derive(Default)]
+struct ListScratch<const D: usize> {
+    query: QueryScratch,
+    candidates: Vec<u32>,
+    coords: Vec<[f64; D]>,
+    near: Vec<(f64, u32, u32)>,
+}
+
+/// The total order of neighbour candidates: distance, then input index.
+fn cmp_candidates(a: &(f64, u32, u32), b: &(f64, u32, u32)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+}
+
+/// Squared distance between an f64 box and an f32 node box (0 if they overlap).
+#[inline]
+fn box_box_distance(lo: &[f64; 3], hi: &[f64; 3], b: &Aabb) -> f64 {
+    let blo = b.min.to_array();
+    let bhi = b.max.to_array();
+    let mut s = 0.0;
+    for k in 0..3 {
+        let d = if hi[k] < blo[k] as f64 {
+            blo[k] as f64 - hi[k]
+        } else if lo[k] > bhi[k] as f64 {
+            lo[k] - bhi[k] as f64
+        } else {
+            0.0
+        };
+        s += d * d;
+    }
+    s
 }
 
 /// The f32 box of a seed's first three coordinates, rounded outwards so it contains the

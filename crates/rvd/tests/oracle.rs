@@ -3,6 +3,8 @@
 //! the same oriented triple points, in 3-D and 6-D, on a sphere, a torus and a noisy bumpy
 //! blob.
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use std::collections::BTreeSet;
