@@ -2,8 +2,11 @@
 //!
 //! A [`TriMesh`] is a list of `glam::DVec3` positions and `[u32; 3]` triangles. Its validating
 //! constructor ([`TriMesh::try_new`]) guarantees a closed, consistently oriented, edge-manifold
-//! surface and names the first offending element otherwise ([`MeshError`]). Measures (volume,
-//! area, components, genus), quality metrics and shape generators live in submodules.
+//! surface and names the first offending element otherwise ([`MeshError`]). The submodules
+//! hold the connectivity ([`adjacency`]: edges, triangle neighbours, vertex one-rings), the
+//! global measures ([`measures`]: components, Euler characteristic, genus, volume, area), the
+//! quality metrics every report uses ([`quality`]), the shape generators of tests and fixtures
+//! ([`generators`]) and a deterministic random generator ([`rng`]).
 //!
 //! This crate knows nothing of files, velocity fields or Voronoi diagrams.
 

@@ -1,6 +1,7 @@
 //! An axis-aligned cube with each face split into an `n × n` grid of squares, each square cut
-//! along the same diagonal: flat faces (many coplanar triangles), right angles, valence-4 and
-//! valence-3 vertices. Meant for degenerate-input tests of algorithms that assume curvature.
+//! along the same diagonal: flat faces (many coplanar triangles), right angles, and six corners
+//! of valence 4 (the other two corners and every other vertex have valence 6). Meant for
+//! degenerate-input tests of algorithms that assume curvature.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};

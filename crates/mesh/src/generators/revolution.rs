@@ -121,9 +121,10 @@ impl Default for DumbbellParams {
 /// `g = k ln(e^{g₁/k} + e^{g₂/k} + e^{g_n/k})` the smooth maximum (scale `k = β a r_n`) of the
 /// spheres `g_{1,2} = a² − (z ± d/2)²` and the neck `g_n = r_n² − (a² + r_n²) τ(z)⁴`, where the
 /// taper `τ = max(0, |z| − z₀) / (d/2 − z₀)`, `z₀ = max(0, d/2 − a/2)`, ends the neck inside
-/// the spheres. `g` is C³ (C∞ away from `|z| = z₀`, where the spheres dominate), the solid
-/// contains both balls, and its radius in the middle of a long neck is `r_n`. The topology is
-/// a sphere's (genus 0), whatever the parameters.
+/// the spheres. `g` is C³ (C∞ away from `|z| = z₀`), the solid contains both balls, and its
+/// radius in the middle of a long neck is `r_n` (the spheres' terms add at most
+/// `k Σ e^{(g_i − r_n²)/k}` to `ρ²` there). The topology is a sphere's (genus 0), whatever
+/// the parameters.
 pub fn dumbbell(params: &DumbbellParams) -> Result<TriMesh, GeneratorError> {
     let frame = Frame::new(params.center, params.axis)?;
     let (a, d, neck, h) = (
