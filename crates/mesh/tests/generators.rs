@@ -71,6 +71,16 @@ fn generated_meshes_are_valid_and_well_shaped() {
     let a = dumbbell_params.sphere_radius;
     let cases: Vec<(&str, Result<TriMesh, GeneratorError>, Expect)> = vec![
         (
+            "geodesic sphere of a given edge",
+            Ok(icosphere_with_edge(DVec3::new(1.0, 2.0, 3.0), 0.5, 0.03)),
+            Expect {
+                genus: 0,
+                volume: Some((4.0 / 3.0 * PI * 0.125, 0.005)),
+                edge: Some((0.03, 0.05)),
+                angles: (50.0, 75.0),
+            },
+        ),
+        (
             "torus",
             torus(&torus_params),
             Expect {
