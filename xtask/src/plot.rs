@@ -51,7 +51,7 @@ pub fn write_figure(dir: &Path, stem: &str, panels: &[Panel]) -> Result<(), Stri
         draw_panels(&root, panels)?;
         root.present().map_err(|e| format!("svg: {e}"))?;
     }
-    meniscus_io::write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())
+    meniscus_io::write_atomic(dir.join(format!("{stem}.svg")), svg.as_bytes())
         .map_err(|e| e.to_string())?;
 
     let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
@@ -61,7 +61,7 @@ pub fn write_figure(dir: &Path, stem: &str, panels: &[Panel]) -> Result<(), Stri
         root.present().map_err(|e| format!("png: {e}"))?;
     }
     let png = encode_png(&rgb, size.0, size.1)?;
-    meniscus_io::write_atomic(&dir.join(format!("{stem}.png")), &png).map_err(|e| e.to_string())
+    meniscus_io::write_atomic(dir.join(format!("{stem}.png")), &png).map_err(|e| e.to_string())
 }
 
 /// Encodes an RGB8 image as PNG bytes.

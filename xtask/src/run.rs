@@ -246,7 +246,7 @@ pub fn run_scenario(
 
     if every > 0 {
         sequence
-            .finish(&out.join("sequence.glb"))
+            .finish(out.join("sequence.glb"))
             .map_err(|e| e.to_string())?;
     }
     write_metrics(out, &rows)?;
@@ -282,7 +282,7 @@ pub fn run_scenario(
         frames,
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-    meniscus_io::write_atomic(&out.join("summary.json"), json.as_bytes())
+    meniscus_io::write_atomic(out.join("summary.json"), json.as_bytes())
         .map_err(|e| e.to_string())?;
     Ok(summary)
 }
@@ -294,7 +294,7 @@ fn write_metrics(out: &Path, rows: &[MetricsRow]) -> Result<(), String> {
     for row in rows {
         row.csv_line(&mut csv);
     }
-    meniscus_io::write_atomic(&out.join("metrics.csv"), csv.as_bytes()).map_err(|e| e.to_string())
+    meniscus_io::write_atomic(out.join("metrics.csv"), csv.as_bytes()).map_err(|e| e.to_string())
 }
 
 /// Volume change and vertex count over time, with El Topo's curve beside ours when the

@@ -16,6 +16,8 @@ pub struct TrackerConfig {
 
 impl Default for TrackerConfig {
     fn default() -> Self {
-        Self { integrator: Integrator::Rk4 }
+        Self {
+            integrator: Integrator::Rk4,
+        }
     }
 }

@@ -48,14 +48,23 @@ impl fmt::Display for TrackerError {
         match self {
             TrackerError::InvalidSurface(e) => write!(f, "invalid initial surface: {e}"),
             TrackerError::NonPositiveVolume { volume } => {
-                write!(f, "the initial surface encloses a non-positive volume ({volume:e}); is it inside out?")
+                write!(
+                    f,
+                    "the initial surface encloses a non-positive volume ({volume:e}); is it inside out?"
+                )
             }
             TrackerError::InvalidTime { t, dt } => {
-                write!(f, "invalid time {t} or time step {dt} (need finite t and finite dt > 0)")
+                write!(
+                    f,
+                    "invalid time {t} or time step {dt} (need finite t and finite dt > 0)"
+                )
             }
             TrackerError::Advection { step, message } => write!(f, "step {step}: {message}"),
             TrackerError::NonFiniteVelocity { step, vertex } => {
-                write!(f, "non-finite velocity at vertex {vertex} during step {step}")
+                write!(
+                    f,
+                    "non-finite velocity at vertex {vertex} during step {step}"
+                )
             }
         }
     }
@@ -77,12 +86,21 @@ impl FrontTracker {
     /// A tracker for `surface`, which must be closed, oriented, manifold and enclose a
     /// positive volume (outward-facing triangles).
     pub fn new(surface: TriMesh, config: TrackerConfig) -> Result<Self, TrackerError> {
-        surface.validate(Openness::Closed).map_err(TrackerError::InvalidSurface)?;
+        surface
+            .validate(Openness::Closed)
+            .map_err(TrackerError::InvalidSurface)?;
         let initial_volume = surface.signed_volume();
-        if !(initial_volume > 0.0) {
-            return Err(TrackerError::NonPositiveVolume { volume: initial_volume });
+        if initial_volume.is_nan() || initial_volume <= 0.0 {
+            return Err(TrackerError::NonPositiveVolume {
+                volume: initial_volume,
+            });
         }
-        Ok(Self { surface, config, initial_volume, steps_taken: 0 })
+        Ok(Self {
+            surface,
+            config,
+            initial_volume,
+            steps_taken: 0,
+        })
     }
 
     /// The current surface.
@@ -108,7 +126,12 @@ impl FrontTracker {
     /// Moves the surface from time `t` to `t + dt` through `field`.
     ///
     /// On error the surface is left as it was before the call.
-    pub fn step(&mut self, field: &dyn VelocityField, t: f64, dt: f64) -> Result<StepReport, TrackerError> {
+    pub fn step(
+        &mut self,
+        field: &dyn VelocityField,
+        t: f64,
+        dt: f64,
+    ) -> Result<StepReport, TrackerError> {
         if !t.is_finite() || !dt.is_finite() || dt <= 0.0 {
             return Err(TrackerError::InvalidTime { t, dt });
         }
@@ -118,9 +141,15 @@ impl FrontTracker {
         let started = Instant::now();
         let mut positions = self.surface.positions().to_vec();
         advect(&mut positions, field, self.config.integrator, t, dt).map_err(|e| match e {
-            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity { step, vertex: index },
+            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity {
+                step,
+                vertex: index,
+            },
             // Times were checked above and the slices have equal lengths by construction.
-            other => TrackerError::Advection { step, message: other.to_string() },
+            other => TrackerError::Advection {
+                step,
+                message: other.to_string(),
+            },
         })?;
         self.surface.positions_mut().copy_from_slice(&positions);
         let advect_time = started.elapsed().as_secs_f64();
@@ -137,10 +166,19 @@ impl FrontTracker {
             volume_change_pct: 100.0 * (volume - self.initial_volume) / self.initial_volume,
             area: self.surface.area(),
             quality: QualityReport::of(&self.surface),
-            timings: PhaseTimings { advect: advect_time, measure: 0.0 },
+            timings: PhaseTimings {
+                advect: advect_time,
+                measure: 0.0,
+            },
         };
         let measure = started.elapsed().as_secs_f64();
         self.steps_taken = step;
-        Ok(StepReport { timings: PhaseTimings { measure, ..report.timings }, ..report })
+        Ok(StepReport {
+            timings: PhaseTimings {
+                measure,
+                ..report.timings
+            },
+            ..report
+        })
     }
 }
