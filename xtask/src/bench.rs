@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use glam::DVec3;
-use meniscus_mesh::generators::icosphere_with_edge;
+use meniscus_mesh::generators::icosphere;
 use serde::Serialize;
 
 use crate::{Args, workspace_root};
@@ -59,7 +59,7 @@ struct AdvectionFigure {
     vertex_steps_per_second: f64,
 }
 
-/// RK4 in the Enright field: points of geodesic spheres (about 10k and 100k vertices), several
+/// RK4 in the Enright field: the vertices of geodesic spheres (10,242 and 100,002), several
 /// steps per repetition.
 fn advection(threads: &[usize]) -> Result<Vec<AdvectionFigure>, String> {
     use meniscus_fields::{EnrightConfig, EnrightField, Integrator, advect};
@@ -67,8 +67,9 @@ fn advection(threads: &[usize]) -> Result<Vec<AdvectionFigure>, String> {
     const REPETITIONS: usize = 7;
     let field = EnrightField::try_new(EnrightConfig::default()).map_err(|e| e.to_string())?;
     let mut figures = Vec::new();
-    for &mean_edge in &[0.0047, 0.0015] {
-        let sphere = icosphere_with_edge(DVec3::splat(0.35), 0.15, mean_edge);
+    // Frequencies 32 and 100: 10,242 and 100,002 vertices.
+    for &frequency in &[32, 100] {
+        let sphere = icosphere(DVec3::splat(0.35), 0.15, frequency);
         for &n in threads {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
