@@ -118,6 +118,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
         }
     }
 
+    /// Number of triangle blocks.
     pub(crate) fn block_count(&self) -> usize {
         self.surface.triangle_count().div_ceil(BLOCK_TRIANGLES)
     }

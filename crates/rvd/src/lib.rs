@@ -9,9 +9,9 @@
 //!   its traversals compute every piece (the convex polygon where one cell meets one
 //!   triangle) on the fly: [`RestrictedVoronoi::cvt`] (mass, centroid, energy, gradient in
 //!   one pass), [`RestrictedVoronoi::integrate`] with any [`PolygonIntegrator`],
-//!   [`RestrictedVoronoi::for_each_piece`], [`RestrictedVoronoi::pieces`] (stored, per seed)
-//!   and [`RestrictedVoronoi::combinatorics`] (cell components, Voronoi edges, dual
-//!   triangles).
+//!   [`RestrictedVoronoi::for_each_piece`], and [`RestrictedVoronoi::diagram`] which stores
+//!   every piece with its labels, per seed ([`Diagram`]), and derives the combinatorics
+//!   ([`Diagram::combinatorics`]: cell components, Voronoi edges, dual triangles).
 //!
 //! **The model.** Inside a triangle, `‖x − p_j‖² − ‖x − p_i‖²` is affine, so it is fixed by its
 //! values at the three corners. The kernel computes `ĝ_s(v) = ‖v − p_s‖²` at corners in f64 by
@@ -29,20 +29,24 @@
 #![allow(clippy::needless_range_loop)]
 
 mod clip;
+mod combinatorics;
 mod diagram;
 mod error;
 mod exact;
 mod integrate;
 mod piece;
 mod seeds;
+mod stored;
 mod surface;
 
+pub use combinatorics::{CellComponent, Combinatorics, DualTriangle, VoronoiEdge};
 pub use diagram::RestrictedVoronoi;
 pub use error::RvdError;
 pub use integrate::{
     CellMoments, CvtIntegrator, CvtMoments, DensityCvtIntegrator, PolygonIntegrator,
 };
 pub use piece::{EdgeSupport, Piece, VertexLabel};
+pub use stored::{Diagram, PieceView};
 pub use surface::{Surface, lift_point, lift_seeds, spatial_part, vertex_normals};
 
 /// A point of `R^D`.

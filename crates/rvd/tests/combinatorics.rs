@@ -1,0 +1,229 @@
+//! Cell components, Voronoi edges and dual triangles: exact identities on well-sampled
+//! surfaces (discs everywhere, Euler's formula for the dual) and hand-checked small cases.
+
+mod common;
+
+use common::*;
+use meniscus_mesh::TriMesh;
+use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface};
+
+/// Lloyd iterations on a sphere of radius 1 around `centre` (centroids projected back).
+fn lloyd_sphere(
+    surface: &Surface<3>,
+    centre: [f64; 3],
+    mut seeds: Vec<Point<3>>,
+    iterations: usize,
+) -> Vec<Point<3>> {
+    for _ in 0..iterations {
+        let rvd = RestrictedVoronoi::new(surface, &seeds, &RvdConfig::default()).unwrap();
+        let cvt = rvd.cvt();
+        seeds = cvt
+            .centroids
+            .iter()
+            .map(|c| {
+                let d = [c[0] - centre[0], c[1] - centre[1], c[2] - centre[2]];
+                let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                [
+                    centre[0] + d[0] / l,
+                    centre[1] + d[1] / l,
+                    centre[2] + d[2] / l,
+                ]
+            })
+            .collect();
+    }
+    seeds
+}
+
+/// What a combinatorics check expects.
+struct Expect {
+    /// Per seed number of components (None: do not check).
+    components_per_seed: Option<usize>,
+    euler: Option<i64>,
+    loops: Option<u32>,
+    /// Number of Voronoi edges, and arcs per edge / closed arcs per edge.
+    edges: Option<usize>,
+    arcs_per_edge: Option<(u32, u32)>,
+    dual_triangles: Option<usize>,
+}
+
+fn check(name: &str, mesh: &TriMesh, seeds: &[Point<3>], expect: Expect) {
+    let surface = Surface::from_mesh(mesh).unwrap();
+    let rvd = RestrictedVoronoi::new(&surface, seeds, &RvdConfig::default()).unwrap();
+    let diagram = rvd.diagram();
+    let comb = diagram.combinatorics();
+    // Component areas add up to the cell masses, and these to the surface area.
+    let cvt = rvd.cvt();
+    for s in 0..seeds.len() {
+        let area: f64 = comb.components_of(s).iter().map(|c| c.area).sum();
+        assert!(
+            (area - cvt.cells[s].mass).abs() <= 1e-12 * surface.area(),
+            "{name}: seed {s} component areas"
+        );
+        if let Some(k) = expect.components_per_seed {
+            assert_eq!(
+                comb.components_of(s).len(),
+                k,
+                "{name}: seed {s} components"
+            );
+        }
+    }
+    for c in &comb.components {
+        if let Some(e) = expect.euler {
+            assert_eq!(
+                c.euler_characteristic, e,
+                "{name}: seed {} Euler characteristic",
+                c.seed
+            );
+        }
+        if let Some(l) = expect.loops {
+            assert_eq!(
+                c.boundary_loops, l,
+                "{name}: seed {} boundary loops",
+                c.seed
+            );
+        }
+    }
+    if let Some(e) = expect.edges {
+        assert_eq!(comb.edges.len(), e, "{name}: edge count");
+    }
+    if let Some((arcs, closed)) = expect.arcs_per_edge {
+        for e in &comb.edges {
+            assert_eq!(
+                (e.arcs, e.closed_arcs),
+                (arcs, closed),
+                "{name}: edge {:?}",
+                e.seeds
+            );
+        }
+    }
+    if let Some(t) = expect.dual_triangles {
+        assert_eq!(comb.dual_triangles.len(), t, "{name}: dual triangles");
+    }
+    // Every dual triangle is a distinct seed triple whose edges are Voronoi edges.
+    let mut triples: Vec<[u32; 3]> = comb.dual_triangles.iter().map(|d| d.seeds).collect();
+    triples.sort_unstable();
+    let before = triples.len();
+    triples.dedup();
+    if expect.dual_triangles.is_some() {
+        assert_eq!(triples.len(), before, "{name}: a seed triple meets twice");
+    }
+    for d in &comb.dual_triangles {
+        let [a, b, c] = d.seeds;
+        assert!(
+            a < b && a < c,
+            "{name}: dual triangle not rotated to its smallest seed"
+        );
+        for (x, y) in [(a, b), (b, c), (a, c)] {
+            let pair = [x.min(y), x.max(y)];
+            assert!(
+                comb.edges.binary_search_by(|e| e.seeds.cmp(&pair)).is_ok(),
+                "{name}: dual edge {pair:?} is no Voronoi edge"
+            );
+        }
+    }
+    // Piece lists per seed cover every piece once.
+    let per_seed: usize = (0..seeds.len())
+        .map(|s| diagram.pieces_of_seed(s).count())
+        .sum();
+    assert_eq!(
+        per_seed,
+        diagram.piece_count(),
+        "{name}: per-seed piece lists"
+    );
+}
+
+#[test]
+fn combinatorics_cases() {
+    let mesh = sphere(12);
+    let surface = Surface::from_mesh(&mesh).unwrap();
+    let centre = [0.1, -0.2, 0.3];
+    let (points, _) = surface_points(&mesh, 300, 0.0, 21);
+    let seeds = lloyd_sphere(&surface, centre, to_points3(&points), 20);
+    // A centroidal sphere sampling: every cell a disc, every pair one open arc, and the dual
+    // a closed triangulated sphere (F = 2V − 4, E = 3V − 6).
+    check(
+        "cvt sphere",
+        &mesh,
+        &seeds,
+        Expect {
+            components_per_seed: Some(1),
+            euler: Some(1),
+            loops: Some(1),
+            edges: Some(3 * seeds.len() - 6),
+            arcs_per_edge: Some((1, 0)),
+            dual_triangles: Some(2 * seeds.len() - 4),
+        },
+    );
+    // One seed: its cell is the whole sphere (χ = 2, no boundary).
+    check(
+        "one seed",
+        &mesh,
+        &[[0.1, -0.2, 1.3]],
+        Expect {
+            components_per_seed: Some(1),
+            euler: Some(2),
+            loops: Some(0),
+            edges: Some(0),
+            arcs_per_edge: None,
+            dual_triangles: Some(0),
+        },
+    );
+    // Two seeds: two discs sharing one closed arc.
+    check(
+        "two seeds",
+        &mesh,
+        &[[0.1, -0.2, 1.3], [0.1, -0.2, -0.7]],
+        Expect {
+            components_per_seed: Some(1),
+            euler: Some(1),
+            loops: Some(1),
+            edges: Some(1),
+            arcs_per_edge: Some((1, 1)),
+            dual_triangles: Some(0),
+        },
+    );
+    // A torus with one seed: χ = 0.
+    check(
+        "torus one seed",
+        &torus(30, 12),
+        &[[2.0, 0.0, 0.0]],
+        Expect {
+            components_per_seed: Some(1),
+            euler: Some(0),
+            loops: Some(0),
+            edges: Some(0),
+            arcs_per_edge: None,
+            dual_triangles: Some(0),
+        },
+    );
+    // Two seeds above and below a torus: each cell is an annulus (χ = 0, two loops), and
+    // they meet along two closed arcs (inner and outer equator).
+    check(
+        "torus two seeds",
+        &torus(40, 16),
+        &[[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]],
+        Expect {
+            components_per_seed: Some(1),
+            euler: Some(0),
+            loops: Some(2),
+            edges: Some(1),
+            arcs_per_edge: Some((2, 2)),
+            dual_triangles: Some(0),
+        },
+    );
+    // Two seeds far on either side along x: the plane x = 0 cuts the torus into two half
+    // tori, each a cylinder (χ = 0, two loops), meeting in two closed arcs.
+    check(
+        "torus halves",
+        &torus(40, 16),
+        &[[3.0, 0.0, 0.0], [-3.0, 0.0, 0.0]],
+        Expect {
+            components_per_seed: Some(1),
+            euler: Some(0),
+            loops: Some(2),
+            edges: Some(1),
+            arcs_per_edge: Some((2, 2)),
+            dual_triangles: Some(0),
+        },
+    );
+}

@@ -1,0 +1,168 @@
+//! Degenerate input: no panic, the partition identity kept (1e-12 relative), and typed
+//! errors naming the culprit for invalid seeds.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, RvdError, Surface};
+
+fn check(name: &str, mesh: &TriMesh, seeds: &[Point<3>]) {
+    let surface = Surface::from_mesh(mesh).unwrap();
+    for config in [
+        RvdConfig::default(),
+        RvdConfig {
+            neighbours: 1,
+            seeds_per_leaf: 1,
+        },
+    ] {
+        let rvd = RestrictedVoronoi::new(&surface, seeds, &config).unwrap();
+        let cvt = rvd.cvt();
+        let total: f64 = cvt.cells.iter().map(|c| c.mass).sum();
+        let area = surface.area();
+        assert!(
+            (total - area).abs() <= 1e-12 * area,
+            "{name}: cells {total} vs surface {area}"
+        );
+        assert!(
+            cvt.centroids.iter().flatten().all(|c| c.is_finite()),
+            "{name}: centroid"
+        );
+        // The stored diagram and its combinatorics survive too, and agree on the areas.
+        let diagram = rvd.diagram();
+        let comb = diagram.combinatorics();
+        let comp_total: f64 = comb.components.iter().map(|c| c.area).sum();
+        assert!(
+            (comp_total - area).abs() <= 1e-12 * area,
+            "{name}: component areas"
+        );
+    }
+}
+
+fn cube() -> TriMesh {
+    let p: Vec<DVec3> = (0..8)
+        .map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+        .collect();
+    let t = vec![
+        [0, 2, 3],
+        [0, 3, 1],
+        [4, 5, 7],
+        [4, 7, 6],
+        [0, 1, 5],
+        [0, 5, 4],
+        [2, 6, 7],
+        [2, 7, 3],
+        [0, 4, 6],
+        [0, 6, 2],
+        [1, 3, 7],
+        [1, 7, 5],
+    ];
+    TriMesh::new_unchecked(p, t)
+}
+
+#[test]
+fn degenerate_inputs() {
+    let mesh = sphere(6);
+    let verts: Vec<Point<3>> = mesh.positions().iter().map(|p| p.to_array()).collect();
+    // Seeds exactly on mesh vertices (all of them, and every third one).
+    check("on all vertices", &mesh, &verts);
+    check(
+        "on some vertices",
+        &mesh,
+        &verts.iter().step_by(3).copied().collect::<Vec<_>>(),
+    );
+    // Seeds exactly at edge midpoints (they are equidistant from the edge's end points).
+    let mids: Vec<Point<3>> = mesh
+        .triangles()
+        .iter()
+        .step_by(2)
+        .map(|t| {
+            let (a, b) = (
+                mesh.positions()[t[0] as usize],
+                mesh.positions()[t[1] as usize],
+            );
+            ((a + b) * 0.5).to_array()
+        })
+        .collect();
+    check("on edges", &mesh, &mids);
+    // Duplicate seeds: every seed three times.
+    let (points, _) = surface_points(&mesh, 50, 0.0, 1);
+    let mut dup = to_points3(&points);
+    dup.extend_from_within(..);
+    dup.extend_from_within(..50);
+    check("duplicates", &mesh, &dup);
+    // All seeds at the same point.
+    check("all coincident", &mesh, &[[0.3, 0.2, 0.1]; 7]);
+    // Cospherical: the eight corners of a cube as seeds on the cube.
+    let corners: Vec<Point<3>> = cube().positions().iter().map(|p| p.to_array()).collect();
+    check("cube corners", &cube(), &corners);
+    // The cube's face centres and centre: equidistant from many corners.
+    let mut centres = vec![[0.5, 0.5, 0.5]];
+    centres.extend([
+        [0.5, 0.5, 0.0],
+        [0.5, 0.5, 1.0],
+        [0.5, 0.0, 0.5],
+        [0.5, 1.0, 0.5],
+        [0.0, 0.5, 0.5],
+        [1.0, 0.5, 0.5],
+    ]);
+    check("cube centres", &cube(), &centres);
+    // A seed far from the surface, with others on it; a lone far seed.
+    let mut far = to_points3(&points);
+    far.push([1e6, -3e5, 2e5]);
+    check("far seed", &mesh, &far);
+    check("single far seed", &mesh, &[[1e6, 0.0, 0.0]]);
+    check("single seed", &mesh, &[[0.0, 0.0, 0.0]]);
+    // Degenerate triangles in a soup: repeated vertices, collinear corners, a repeated
+    // triangle, a zero-area sliver.
+    let (mut positions, mut triangles) = mesh.clone().into_parts();
+    let n = positions.len() as u32;
+    positions.push(DVec3::new(2.0, 0.0, 0.0));
+    positions.push(DVec3::new(3.0, 0.0, 0.0));
+    positions.push(DVec3::new(4.0, 0.0, 0.0));
+    triangles.push([n, n + 1, n + 2]);
+    triangles.push([0, 0, 1]);
+    triangles.push([5, 5, 5]);
+    triangles.push(triangles[0]);
+    let soup = TriMesh::new_unchecked(positions, triangles);
+    check("degenerate triangles", &soup, &to_points3(&points));
+    check("degenerate triangles, seeds on vertices", &soup, &verts);
+}
+
+#[test]
+fn invalid_seeds_are_typed_errors() {
+    let mesh = sphere(2);
+    let surface = Surface::from_mesh(&mesh).unwrap();
+    let config = RvdConfig::default();
+    assert_eq!(
+        RestrictedVoronoi::new(&surface, &[], &config).err(),
+        Some(RvdError::NoSeeds)
+    );
+    let bad = [[0.0, 0.0, 0.0], [1.0, f64::NAN, 0.0]];
+    assert_eq!(
+        RestrictedVoronoi::new(&surface, &bad, &config).err(),
+        Some(RvdError::NonFiniteSeed { seed: 1 })
+    );
+    let huge = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1e300, 0.0, 0.0]];
+    assert_eq!(
+        RestrictedVoronoi::new(&surface, &huge, &config).err(),
+        Some(RvdError::SeedOutOfRange { seed: 2 })
+    );
+    let soup = Surface::<3>::try_new(vec![[0.0; 3]], vec![[0, 0, 1]]);
+    assert_eq!(
+        soup.err(),
+        Some(RvdError::BadTriangle {
+            triangle: 0,
+            vertex: 1
+        })
+    );
+    let config = RvdConfig {
+        neighbours: 0,
+        ..RvdConfig::default()
+    };
+    assert!(matches!(
+        RestrictedVoronoi::new(&surface, &[[0.0; 3]], &config),
+        Err(RvdError::BadConfig { .. })
+    ));
+}
