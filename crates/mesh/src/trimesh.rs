@@ -178,6 +178,27 @@ impl TriMesh {
         total / (3 * self.triangles.len()) as f64
     }
 
+    /// Area-weighted unit vertex normals: each vertex gets the normalised sum of
+    /// `(b − a) × (c − a)` (twice the area times the unit normal) over its triangles, summed in
+    /// triangle order so the result is deterministic. A vertex whose sum vanishes (unused, or
+    /// its triangles cancel) gets the zero vector. Triangles with an out-of-range index are
+    /// skipped, so soups are accepted.
+    pub fn vertex_normals(&self) -> Vec<DVec3> {
+        let positions = &self.positions;
+        let mut sums = vec![DVec3::ZERO; positions.len()];
+        for &[a, b, c] in &self.triangles {
+            let (a, b, c) = (a as usize, b as usize, c as usize);
+            if a >= positions.len() || b >= positions.len() || c >= positions.len() {
+                continue;
+            }
+            let weighted = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+            sums[a] += weighted;
+            sums[b] += weighted;
+            sums[c] += weighted;
+        }
+        sums.into_iter().map(DVec3::normalize_or_zero).collect()
+    }
+
     /// Axis-aligned bounding box `(min, max)` of the vertices; `None` without vertices.
     pub fn bounding_box(&self) -> Option<(DVec3, DVec3)> {
         let first = *self.positions.first()?;

@@ -24,6 +24,7 @@ use crate::rng::SplitMix64;
 
 /// The parameters of [`bumpy_blob`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BumpyBlobParams {
     /// Centre.
     pub center: DVec3,

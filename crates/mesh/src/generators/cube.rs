@@ -11,6 +11,7 @@ use crate::TriMesh;
 
 /// An axis-aligned cube: the parameters of [`cube`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CubeParams {
     /// Centre.
     pub center: DVec3,

@@ -107,6 +107,7 @@ pub fn icosphere_with_edge(center: DVec3, radius: f64, target_edge: f64) -> TriM
 
 /// An axis-aligned ellipsoid: the parameters of [`ellipsoid`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EllipsoidParams {
     /// Centre.
     pub center: DVec3,

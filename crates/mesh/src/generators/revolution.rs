@@ -18,6 +18,7 @@ use crate::TriMesh;
 
 /// A cylinder with hemispherical caps: the parameters of [`capsule`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CapsuleParams {
     /// Centre (midpoint of the axis segment).
     pub center: DVec3,
@@ -85,6 +86,7 @@ pub fn capsule(params: &CapsuleParams) -> Result<TriMesh, GeneratorError> {
 
 /// Two spheres joined by a thin neck: the parameters of [`dumbbell`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DumbbellParams {
     /// Centre (midpoint between the two spheres' centres).
     pub center: DVec3,

@@ -11,6 +11,7 @@ use crate::TriMesh;
 
 /// A ring torus around `axis`: the parameters of [`torus`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TorusParams {
     /// Centre of the hole.
     pub center: DVec3,
