@@ -284,3 +284,107 @@ fn disjoint_union(a: TriMesh, b: TriMesh) -> TriMesh {
     triangles.extend(tb.into_iter().map(|t| t.map(|i| i + offset)));
     TriMesh::new_unchecked(positions, triangles)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every shipped scenario parses and builds its initial surface as a closed mesh.
+    #[test]
+    fn every_fixture_parses_and_builds() {
+        let dir = crate::workspace_root().join("fixtures/scenarios");
+        let mut count = 0;
+        for entry in std::fs::read_dir(&dir).expect("fixtures/scenarios") {
+            let path = entry.expect("entry").path();
+            if path.extension().and_then(|e| e.to_str()) != Some("ron") {
+                continue;
+            }
+            let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let stem = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or_default();
+            assert_eq!(
+                scenario.name,
+                stem,
+                "{}: name and file name differ",
+                path.display()
+            );
+            let surface = scenario
+                .initial_surface(&path)
+                .unwrap_or_else(|e| panic!("{e}"));
+            surface
+                .validate(meniscus_mesh::Openness::Closed)
+                .expect("closed surface");
+            scenario.field.build().expect("field");
+            count += 1;
+        }
+        assert!(count >= 3, "found {count} scenarios");
+    }
+
+    /// Parses `text` and returns the error's line, column and message.
+    fn check_error(text: &str, line: usize, column: usize, needle: &str) {
+        match Scenario::parse(text, Path::new("test.ron")) {
+            Err(ScenarioError::Parse {
+                line: l,
+                column: c,
+                message,
+                ..
+            }) => {
+                assert_eq!((l, c), (line, column), "{message}");
+                assert!(message.contains(needle), "{message:?} lacks {needle:?}");
+            }
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
+
+    const VALID: &str = "(
+    name: \"t\",
+    surface: Sphere(center: (0.5, 0.5, 0.5), radius: 0.2, mean_edge: 0.05),
+    field: Enright(()),
+    dt: 0.01,
+    steps: 3,
+)";
+
+    #[test]
+    fn errors_quote_line_and_column() {
+        Scenario::parse(VALID, Path::new("t.ron")).expect("valid");
+        check_error(&VALID.replace("dt: 0.01", "dtt: 0.01"), 5, 5, "dtt");
+        check_error(
+            &VALID.replace("Enright(())", "Enright((periodd: 3.0))"),
+            4,
+            21,
+            "periodd",
+        );
+        check_error(
+            &VALID.replace("steps: 3", "steps: \"three\""),
+            6,
+            11,
+            "integer",
+        );
+    }
+
+    #[test]
+    fn out_of_range_values_are_named() {
+        for (from, to, needle) in [
+            ("dt: 0.01", "dt: -1.0", "dt"),
+            ("steps: 3", "steps: 0", "steps"),
+        ] {
+            match Scenario::parse(&VALID.replace(from, to), Path::new("t.ron")) {
+                Err(ScenarioError::Invalid { message, .. }) => {
+                    assert!(message.contains(needle), "{message}")
+                }
+                other => panic!("expected an invalid-value error, got {other:?}"),
+            }
+        }
+        let bad_radius = Scenario::parse(
+            &VALID.replace("radius: 0.2", "radius: -0.2"),
+            Path::new("t.ron"),
+        )
+        .expect("parses");
+        let error = bad_radius
+            .initial_surface(Path::new("t.ron"))
+            .expect_err("negative radius");
+        assert!(error.to_string().contains("radius"), "{error}");
+    }
+}
