@@ -1,0 +1,218 @@
+//! [`CvtDomain`]: a surface prepared for CVT in `R^D` (3 or 6), with its projector, lifting
+//! scale and density; one RVD evaluation, seed placement on the surface, and the Lloyd step.
+
+use std::time::Instant;
+
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+use meniscus_rvd::{
+    CvtMoments, DensityCvtIntegrator, Point, RestrictedVoronoi, RvdConfig, Surface, spatial_part,
+};
+
+use crate::{CvtError, Projection, SurfaceProjector};
+
+/// A mesh prepared for CVT in `R^D`: its RVD surface (the mesh itself for `D = 3`, the mesh
+/// lifted to `(x, s·n)` for `D = 6`), a [`SurfaceProjector`] on the 3-D mesh, the lifting
+/// scale `s` and an optional per-vertex density. Build it once per optimisation: the surface
+/// does not change while the seeds move.
+///
+/// A point of `R^D` is on the surface when its spatial part is a point of the mesh and, for
+/// `D = 6`, its last three coordinates are `s` times the interpolated normal there
+/// ([`SurfaceProjector::normal`]).
+pub struct CvtDomain<const D: usize> {
+    surface: Surface<D>,
+    projector: SurfaceProjector,
+    lift_scale: f64,
+    density: Option<Vec<f64>>,
+    rvd: RvdConfig,
+    area: f64,
+}
+
+impl CvtDomain<3> {
+    /// The isotropic domain of `mesh`. Fails on an empty mesh, a non-finite vertex, a bad
+    /// index or a zero area.
+    pub fn isotropic(mesh: &TriMesh) -> Result<Self, CvtError> {
+        let projector = SurfaceProjector::new(mesh)?;
+        Self::build(Surface::from_mesh(mesh)?, projector, 0.0)
+    }
+}
+
+impl CvtDomain<6> {
+    /// The anisotropic domain of `mesh` lifted with scale `s = lift_scale` (a length; see
+    /// [`crate::Dimension::Anisotropic`] for the usual choice). Fails like
+    /// [`CvtDomain::isotropic`], and on a negative or non-finite scale.
+    pub fn anisotropic(mesh: &TriMesh, lift_scale: f64) -> Result<Self, CvtError> {
+        if !(lift_scale.is_finite() && lift_scale >= 0.0) {
+            return Err(CvtError::BadConfig {
+                field: "lift_scale",
+            });
+        }
+        let projector = SurfaceProjector::new(mesh)?;
+        Self::build(Surface::lifted(mesh, lift_scale)?, projector, lift_scale)
+    }
+}
+
+impl<const D: usize> CvtDomain<D> {
+    fn build(
+        surface: Surface<D>,
+        projector: SurfaceProjector,
+        lift_scale: f64,
+    ) -> Result<Self, CvtError> {
+        let area = surface.area();
+        if !(area > 0.0 && area.is_finite()) {
+            return Err(CvtError::DegenerateMesh { area });
+        }
+        Ok(Self {
+            surface,
+            projector,
+            lift_scale,
+            density: None,
+            rvd: RvdConfig::default(),
+            area,
+        })
+    }
+
+    /// Adds a density, one value per mesh vertex (finite, at least 0).
+    pub fn with_density(mut self, density: Vec<f64>) -> Result<Self, CvtError> {
+        let expected = self.surface.points().len();
+        if density.len() != expected {
+            return Err(CvtError::DensityLength {
+                expected,
+                found: density.len(),
+            });
+        }
+        DensityCvtIntegrator::try_new(&density)?;
+        self.density = Some(density);
+        Ok(self)
+    }
+
+    /// Replaces the RVD kernel's tuning (speed only, not results).
+    pub fn with_rvd_config(mut self, rvd: RvdConfig) -> Self {
+        self.rvd = rvd;
+        self
+    }
+
+    /// The RVD surface in `R^D`.
+    pub fn surface(&self) -> &Surface<D> {
+        &self.surface
+    }
+
+    /// The projector on the 3-D mesh.
+    pub fn projector(&self) -> &SurfaceProjector {
+        &self.projector
+    }
+
+    /// The lifting scale `s` (0 for `D = 3`).
+    pub fn lift_scale(&self) -> f64 {
+        self.lift_scale
+    }
+
+    /// Area of the surface in `R^D` (the `A` of the normalised energy `F · N / A²`).
+    pub fn area(&self) -> f64 {
+        self.area
+    }
+
+    /// `F · N / A²` for `seeds` seeds of energy `energy`.
+    pub fn normalised_energy(&self, energy: f64, seeds: usize) -> f64 {
+        energy * seeds as f64 / (self.area * self.area)
+    }
+
+    /// One RVD evaluation: mass, centroid, energy and gradient of every cell (with the
+    /// density if there is one).
+    pub fn evaluate(&self, seeds: &[Point<D>]) -> Result<CvtMoments<D>, CvtError> {
+        let rvd = RestrictedVoronoi::new(&self.surface, seeds, &self.rvd)?;
+        match &self.density {
+            None => Ok(rvd.cvt()),
+            Some(rho) => Ok(rvd.cvt_with_density(&DensityCvtIntegrator::try_new(rho)?)?),
+        }
+    }
+
+    /// The point of the surface in `R^D` over the mesh point nearest to the spatial part `x`,
+    /// with that projection; the search starts from triangle `hint` when given. `None` if
+    /// `x` is not finite.
+    pub fn place(&self, x: DVec3, hint: Option<u32>) -> Option<(Point<D>, Projection)> {
+        let p = match hint {
+            Some(h) => self.projector.project_from(x, h)?,
+            None => self.projector.project(x)?,
+        };
+        Some((self.lift(&p), p))
+    }
+
+    /// The point of the surface in `R^D` over a mesh point.
+    pub fn lift(&self, p: &Projection) -> Point<D> {
+        let mut out = [0.0; D];
+        out[..3].copy_from_slice(&p.point.to_array());
+        if D >= 6 {
+            let n = self.projector.normal(p) * self.lift_scale;
+            out[3..6].copy_from_slice(&n.to_array());
+        }
+        out
+    }
+
+    /// Places every point's spatial part on the surface ([`Self::place`]), in parallel.
+    /// `hints` holds one triangle per point (any value, `u32::MAX` for none) and receives the
+    /// triangles found. Fails on a non-finite point, naming it.
+    pub fn place_all(
+        &self,
+        points: &[Point<D>],
+        hints: &mut [u32],
+    ) -> Result<Vec<Point<D>>, CvtError> {
+        let spatial: Vec<DVec3> = points.iter().map(spatial_part).collect();
+        let found = self.projector.project_all_from(&spatial, hints);
+        let mut out = Vec::with_capacity(points.len());
+        for (seed, (slot, hint)) in found.into_iter().zip(hints.iter_mut()).enumerate() {
+            let p = slot.ok_or(CvtError::NonFiniteSeed { seed })?;
+            *hint = p.triangle;
+            out.push(self.lift(&p));
+        }
+        Ok(out)
+    }
+
+    /// One Lloyd step: evaluates the RVD of `seeds`, moves every seed to its cell's centroid
+    /// and places that on the surface ([`Self::place_all`], spatial part projected, re-lifted
+    /// in 6-D). An empty cell keeps its seed (placed on the surface). In 3-D the energy never
+    /// increases: the centroid minimises the energy of its cell, and the nearest surface point
+    /// to the centroid is at least as good as any other surface point, the old seed included.
+    pub fn lloyd_step(
+        &self,
+        seeds: &[Point<D>],
+        hints: &mut [u32],
+    ) -> Result<LloydStep<D>, CvtError> {
+        let t0 = Instant::now();
+        let moments = self.evaluate(seeds)?;
+        let t1 = Instant::now();
+        let seeds = self.place_all(&moments.centroids, hints)?;
+        let t2 = Instant::now();
+        Ok(LloydStep {
+            seeds,
+            energy: moments.energy,
+            gradient_norm: gradient_norm(&moments.gradient),
+            rvd_seconds: (t1 - t0).as_secs_f64(),
+            projection_seconds: (t2 - t1).as_secs_f64(),
+        })
+    }
+}
+
+/// The outcome of [`CvtDomain::lloyd_step`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LloydStep<const D: usize> {
+    /// The moved seeds, on the surface.
+    pub seeds: Vec<Point<D>>,
+    /// Energy of the seeds before the step.
+    pub energy: f64,
+    /// Gradient norm before the step.
+    pub gradient_norm: f64,
+    /// Seconds in the RVD.
+    pub rvd_seconds: f64,
+    /// Seconds projecting.
+    pub projection_seconds: f64,
+}
+
+/// `‖g‖` over all coordinates, summed in seed order.
+pub(crate) fn gradient_norm<const D: usize>(g: &[Point<D>]) -> f64 {
+    g.iter()
+        .flat_map(|p| p.iter())
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt()
+}

@@ -1,0 +1,178 @@
+//! The entry point [`optimise`]: Lloyd, then L-BFGS, then the final projection, in 3-D or 6-D.
+
+use std::time::Instant;
+
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+use meniscus_rvd::{Point, spatial_part};
+
+use crate::report::{CvtReport, IterationRecord, Phase, PhaseReport};
+use crate::{CvtConfig, CvtDomain, CvtError, Density, Dimension, LbfgsSettings};
+
+/// Optimises `seeds` (3-D points, normally on the mesh) into a centroidal Voronoi
+/// tessellation of `mesh`: `config.lloyd_iterations` Lloyd steps, then
+/// `config.lbfgs_iterations` L-BFGS iterations, in 3-D or in the 6-D lifted space. The
+/// seeds are first projected onto the mesh (and lifted in 6-D); every output seed is a point
+/// of the mesh (the nearest to where the optimiser left it), in input order.
+///
+/// Fails on a bad configuration, no seed, a non-finite seed (naming it), an empty or
+/// degenerate mesh, a density of the wrong length, or an RVD error.
+pub fn optimise(
+    mesh: &TriMesh,
+    seeds: Vec<DVec3>,
+    config: &CvtConfig,
+) -> Result<(Vec<DVec3>, CvtReport), CvtError> {
+    config.validate()?;
+    if seeds.is_empty() {
+        return Err(CvtError::NoSeeds);
+    }
+    if let Some(seed) = seeds.iter().position(|p| !p.is_finite()) {
+        return Err(CvtError::NonFiniteSeed { seed });
+    }
+    match config.dimension {
+        Dimension::Isotropic => {
+            let domain = with_density(CvtDomain::isotropic(mesh)?, &config.density)?;
+            run(&domain, &seeds, config)
+        }
+        Dimension::Anisotropic { factor } => {
+            let (lo, hi) = mesh.bounding_box().ok_or(CvtError::EmptyMesh)?;
+            let scale = factor * (hi - lo).length();
+            let domain = with_density(CvtDomain::anisotropic(mesh, scale)?, &config.density)?;
+            run(&domain, &seeds, config)
+        }
+    }
+}
+
+fn with_density<const D: usize>(
+    domain: CvtDomain<D>,
+    density: &Density,
+) -> Result<CvtDomain<D>, CvtError> {
+    match density {
+        Density::Uniform => Ok(domain),
+        Density::PerVertex(values) => domain.with_density(values.clone()),
+    }
+}
+
+/// The optimisation on a prepared domain, seeds in and out as 3-D points.
+pub fn optimise_on<const D: usize>(
+    domain: &CvtDomain<D>,
+    seeds: &[DVec3],
+    config: &CvtConfig,
+) -> Result<(Vec<DVec3>, CvtReport), CvtError> {
+    config.validate()?;
+    if seeds.is_empty() {
+        return Err(CvtError::NoSeeds);
+    }
+    run(domain, seeds, config)
+}
+
+fn run<const D: usize>(
+    domain: &CvtDomain<D>,
+    seeds: &[DVec3],
+    config: &CvtConfig,
+) -> Result<(Vec<DVec3>, CvtReport), CvtError> {
+    let start = Instant::now();
+    let n = seeds.len();
+    let mut hints = vec![u32::MAX; n];
+    let mut lifted: Vec<Point<D>> = seeds
+        .iter()
+        .map(|p| {
+            let mut q = [0.0; D];
+            q[..3].copy_from_slice(&p.to_array());
+            q
+        })
+        .collect();
+    let t0 = Instant::now();
+    lifted = domain.place_all(&lifted, &mut hints)?;
+    let mut lloyd = PhaseReport {
+        projection_seconds: t0.elapsed().as_secs_f64(),
+        ..PhaseReport::default()
+    };
+    let mut records: Vec<IterationRecord> = Vec::new();
+    let mut evaluations = 0;
+
+    // Lloyd: record k is the state before step k.
+    let stop = config.stop;
+    let (mut e0, mut g0, mut e_prev) = (0.0, 0.0, f64::INFINITY);
+    for k in 0..config.lloyd_iterations {
+        let step = domain.lloyd_step(&lifted, &mut hints)?;
+        evaluations += 1;
+        lloyd.rvd_seconds += step.rvd_seconds;
+        lloyd.projection_seconds += step.projection_seconds;
+        records.push(IterationRecord {
+            phase: Phase::Lloyd,
+            iteration: k,
+            energy: step.energy,
+            gradient_norm: step.gradient_norm,
+            normalised_energy: domain.normalised_energy(step.energy, n),
+            rvd_evaluations: evaluations,
+            seconds: start.elapsed().as_secs_f64(),
+        });
+        if k == 0 {
+            (e0, g0) = (step.energy, step.gradient_norm);
+        } else if step.gradient_norm <= stop.relative_gradient * g0
+            || e_prev - step.energy <= stop.relative_energy_change * e0
+        {
+            // The current seeds already satisfy the stop rule: keep them, not the step.
+            break;
+        }
+        e_prev = step.energy;
+        lifted = step.seeds;
+        lloyd.iterations += 1;
+    }
+    lloyd.rvd_evaluations = evaluations;
+    lloyd.seconds = start.elapsed().as_secs_f64();
+
+    // L-BFGS, then back onto the surface.
+    let mut lbfgs = PhaseReport::default();
+    let mut termination = None;
+    if config.lbfgs_iterations > 0 {
+        let t0 = Instant::now();
+        let outcome = domain.lbfgs(
+            lifted,
+            &LbfgsSettings {
+                iterations: config.lbfgs_iterations,
+                memory: config.lbfgs_memory,
+                stop,
+            },
+        )?;
+        let offset = start.elapsed().as_secs_f64() - t0.elapsed().as_secs_f64();
+        records.extend(outcome.records.iter().map(|r| IterationRecord {
+            rvd_evaluations: r.rvd_evaluations + evaluations,
+            seconds: r.seconds + offset,
+            ..*r
+        }));
+        evaluations += outcome.rvd_evaluations;
+        let t1 = Instant::now();
+        lifted = domain.place_all(&outcome.seeds, &mut hints)?;
+        lbfgs = PhaseReport {
+            iterations: outcome.iterations,
+            rvd_evaluations: outcome.rvd_evaluations,
+            seconds: t0.elapsed().as_secs_f64(),
+            rvd_seconds: outcome.rvd_seconds,
+            projection_seconds: t1.elapsed().as_secs_f64(),
+        };
+        termination = Some(outcome.termination);
+    }
+
+    let final_energy = if config.evaluate_final {
+        evaluations += 1;
+        Some(domain.evaluate(&lifted)?.energy)
+    } else {
+        None
+    };
+    let report = CvtReport {
+        seeds: n,
+        dimension: D,
+        area: domain.area(),
+        iterations: records,
+        lloyd,
+        lbfgs,
+        lbfgs_termination: termination,
+        final_energy,
+        final_normalised_energy: final_energy.map(|e| domain.normalised_energy(e, n)),
+        rvd_evaluations: evaluations,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    Ok((lifted.iter().map(spatial_part).collect(), report))
+}
