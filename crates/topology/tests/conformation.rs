@@ -1,0 +1,384 @@
+//! The conformation check against hand-built diagrams whose violations are known in closed
+//! form, and the fix on those diagrams and on thin shapes with too few seeds: the violation
+//! exists before, not after, and the dual then has the input's genus.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use meniscus_mesh::generators::{TorusParams, icosphere, torus};
+use meniscus_mesh::{SurfaceMeasures, TriMesh};
+use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface};
+use meniscus_topology::{
+    ConformationConfig, Violation, ViolationCounts, check_conformation, conform, dual_surface,
+    self_intersections,
+};
+
+/// Checks the violations of the diagram of `seeds` on `mesh` against `expected` (in the
+/// report's order: kind, then seeds).
+fn check(name: &str, mesh: &TriMesh, seeds: &[DVec3], expected: &[Violation]) {
+    let surface = Surface::from_mesh(mesh).expect("surface");
+    let rvd =
+        RestrictedVoronoi::new(&surface, &to_points(seeds), &RvdConfig::default()).expect("rvd");
+    let combinatorics = rvd.diagram().combinatorics();
+    let report = check_conformation(&combinatorics, seeds.len());
+    assert_eq!(report.violations, expected, "{name}: violations");
+    assert_eq!(
+        report.counts.total(),
+        expected.len(),
+        "{name}: counts agree with the list"
+    );
+    assert_eq!(report.is_conforming(), expected.is_empty(), "{name}");
+    assert!(report.empty_cells.is_empty(), "{name}: no empty cell");
+}
+
+/// Runs the fix on `seeds` and checks that the violations of `before` kinds existed, that the
+/// result conforms, and that its dual is a closed manifold with `components` components of
+/// total genus `genus`, free of self-intersections. Returns the number of inserted seeds.
+fn check_fix(
+    name: &str,
+    mesh: &TriMesh,
+    seeds: &[DVec3],
+    before: impl Fn(&ViolationCounts) -> bool,
+    components: usize,
+    genus: i64,
+) -> usize {
+    let surface = Surface::from_mesh(mesh).expect("surface");
+    let fixed = conform(
+        &surface,
+        &to_points(seeds),
+        &RvdConfig::default(),
+        &ConformationConfig::default(),
+    )
+    .expect("conform");
+    let r = &fixed.report;
+    assert!(
+        before(&r.initial),
+        "{name}: initial violations {:?}",
+        r.initial
+    );
+    assert!(r.conforming, "{name}: still violating {:?}", r.remaining);
+    assert_eq!(r.remaining.total(), 0, "{name}");
+    assert_eq!(r.diagrams_computed, r.rounds.len() + 1, "{name}");
+    assert_eq!(
+        fixed.seeds.len(),
+        seeds.len() + r.inserted.total(),
+        "{name}: seeds appended"
+    );
+    assert_eq!(
+        r.rounds.iter().map(|k| k.inserted.total()).sum::<usize>(),
+        r.inserted.total(),
+        "{name}: rounds add up"
+    );
+    for (a, b) in seeds.iter().zip(&fixed.seeds) {
+        assert_eq!(a.to_array(), *b, "{name}: input seeds kept in place");
+    }
+    // Inserted seeds are points of the surface.
+    let closest = ClosestPoint::new(mesh);
+    let scale = diagonal(mesh);
+    for s in &fixed.seeds[seeds.len()..] {
+        let p = DVec3::from_array(*s);
+        assert!(
+            closest.closest(p).distance(p) <= 1e-12 * scale,
+            "{name}: inserted seed {p} off the surface"
+        );
+    }
+    let again = RestrictedVoronoi::new(&surface, &fixed.seeds, &RvdConfig::default())
+        .expect("rvd")
+        .diagram()
+        .combinatorics();
+    assert!(
+        check_conformation(&again, fixed.seeds.len()).is_conforming(),
+        "{name}: recomputed diagram conforms"
+    );
+    let dual = dual_surface(&fixed.combinatorics, &fixed.seeds, &|p| p)
+        .unwrap_or_else(|e| panic!("{name}: dual: {e}"));
+    let measures = SurfaceMeasures::compute(dual.mesh()).expect("closed manifold");
+    assert_eq!(measures.component_count, components, "{name}: components");
+    assert_eq!(measures.total_genus, genus, "{name}: genus");
+    assert!(measures.signed_volume > 0.0, "{name}: outward");
+    assert!(
+        self_intersections(dual.mesh()).is_clean(),
+        "{name}: self-intersections"
+    );
+    r.inserted.total()
+}
+
+fn sphere() -> TriMesh {
+    icosphere(DVec3::ZERO, 1.0, 16)
+}
+
+/// Unit vectors of a regular tetrahedron (no vertex at a mesh vertex of the icosphere).
+fn tetrahedron(center: DVec3, radius: f64) -> Vec<DVec3> {
+    [
+        [1.0, 1.0, 1.0],
+        [1.0, -1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, -1.0, 1.0],
+    ]
+    .map(|p| center + radius * DVec3::from_array(p).normalize())
+    .to_vec()
+}
+
+fn thin_torus(minor: f64, edge: f64) -> TriMesh {
+    torus(&TorusParams {
+        major_radius: 1.0,
+        minor_radius: minor,
+        target_edge: edge,
+        ..TorusParams::default()
+    })
+    .expect("torus")
+}
+
+/// Seeds on the tube's centre circle (inside the tube), at angles `2π k / count + phase`.
+fn on_centre_circle(count: usize, phase: f64) -> Vec<DVec3> {
+    (0..count)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / count as f64 + phase;
+            DVec3::new(a.cos(), a.sin(), 0.0)
+        })
+        .collect()
+}
+
+/// Two unit spheres centred at `(±1.2, 0, 0)`.
+fn two_spheres() -> TriMesh {
+    TriMesh::concatenate(&[
+        icosphere(DVec3::new(-1.2, 0.0, 0.0), 1.0, 12),
+        icosphere(DVec3::new(1.2, 0.0, 0.0), 1.0, 12),
+    ])
+    .expect("union")
+}
+
+/// The seed at the origin sees the near caps of both spheres; each sphere also has seeds at
+/// five octahedron vertices (all but the one facing the gap).
+fn two_spheres_seeds() -> Vec<DVec3> {
+    let mut seeds = vec![DVec3::ZERO];
+    for (c, away) in [(-1.2, -1.0), (1.2, 1.0)] {
+        let centre = DVec3::new(c, 0.0, 0.0);
+        for d in [
+            DVec3::new(away, 0.0, 0.0),
+            DVec3::Y,
+            -DVec3::Y,
+            DVec3::Z,
+            -DVec3::Z,
+        ] {
+            seeds.push(centre + d);
+        }
+    }
+    seeds
+}
+
+#[test]
+fn hand_built_diagrams() {
+    let s = sphere();
+    // A seed that sees two separate pieces of surface: a two-component cell, both discs.
+    check(
+        "seed between two spheres",
+        &two_spheres(),
+        &two_spheres_seeds(),
+        &[Violation::SeveralComponents {
+            seed: 0,
+            components: 2,
+        }],
+    );
+    // One cell is the whole sphere: χ = 2, no boundary.
+    check(
+        "one seed on a sphere",
+        &s,
+        &[DVec3::new(0.1, 0.2, 0.9)],
+        &[Violation::NotADisc {
+            seed: 0,
+            component: 0,
+            euler_characteristic: 2,
+            boundary_loops: 0,
+        }],
+    );
+    // Two hemispheres: discs sharing one closed arc.
+    check(
+        "two seeds on a sphere",
+        &s,
+        &[DVec3::new(0.0, 0.1, 0.9), DVec3::new(0.0, -0.1, -0.9)],
+        &[Violation::EdgeNotAnArc {
+            seeds: [0, 1],
+            arcs: 1,
+            closed_arcs: 1,
+        }],
+    );
+    // Three lunes: each pair shares one arc pole to pole, the three meet at both poles.
+    let lunes: Vec<DVec3> = (0..3)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 3.0 + 0.1;
+            DVec3::new(a.cos(), a.sin(), 0.05)
+        })
+        .collect();
+    check(
+        "three seeds on the equator",
+        &s,
+        &lunes,
+        &[Violation::SeveralTriplePoints {
+            seeds: [0, 1, 2],
+            points: 2,
+        }],
+    );
+    // Polar caps N (0) and S (1) between two deep seeds E1 (2), E2 (3) whose cells split the
+    // rest along x = 0: E1 and E2 share two arcs (around ±y), each cap meets them at both
+    // ends of its boundary.
+    check(
+        "two caps and two deep seeds",
+        &s,
+        &[
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(0.0, 0.0, -1.0),
+            DVec3::new(0.3, 0.01, 0.02),
+            DVec3::new(-0.3, 0.01, 0.02),
+        ],
+        &[
+            Violation::EdgeNotAnArc {
+                seeds: [2, 3],
+                arcs: 2,
+                closed_arcs: 0,
+            },
+            Violation::SeveralTriplePoints {
+                seeds: [0, 2, 3],
+                points: 2,
+            },
+            Violation::SeveralTriplePoints {
+                seeds: [1, 2, 3],
+                points: 2,
+            },
+        ],
+    );
+    // Seeds on the centre circle of a torus: every cell is a band around the tube (χ = 0, two
+    // boundary loops) and neighbours share one closed arc.
+    let ring = on_centre_circle(8, 0.05);
+    let mut expected: Vec<Violation> = (0..8)
+        .map(|seed| Violation::NotADisc {
+            seed,
+            component: 0,
+            euler_characteristic: 0,
+            boundary_loops: 2,
+        })
+        .collect();
+    expected.extend((0..8u32).map(|k| {
+        let (a, b) = (k, (k + 1) % 8);
+        Violation::EdgeNotAnArc {
+            seeds: [a.min(b), a.max(b)],
+            arcs: 1,
+            closed_arcs: 1,
+        }
+    }));
+    expected.sort_by_key(|v| match v {
+        Violation::NotADisc { seed, .. } => (0, [*seed, 0]),
+        Violation::EdgeNotAnArc { seeds, .. } => (1, *seeds),
+        _ => unreachable!(),
+    });
+    check(
+        "bands around a torus tube",
+        &thin_torus(0.25, 0.05),
+        &ring,
+        &expected,
+    );
+    // Two bands share two closed arcs.
+    check(
+        "two bands around a torus tube",
+        &thin_torus(0.25, 0.05),
+        &on_centre_circle(2, 0.05),
+        &[
+            Violation::NotADisc {
+                seed: 0,
+                component: 0,
+                euler_characteristic: 0,
+                boundary_loops: 2,
+            },
+            Violation::NotADisc {
+                seed: 1,
+                component: 0,
+                euler_characteristic: 0,
+                boundary_loops: 2,
+            },
+            Violation::EdgeNotAnArc {
+                seeds: [0, 1],
+                arcs: 2,
+                closed_arcs: 2,
+            },
+        ],
+    );
+    // Four seeds at a regular tetrahedron's vertices conform.
+    check("tetrahedron", &s, &tetrahedron(DVec3::ZERO, 1.0), &[]);
+}
+
+#[test]
+fn empty_cells_are_listed_not_violations() {
+    let s = sphere();
+    let mut seeds = tetrahedron(DVec3::ZERO, 1.0);
+    // A duplicate of seed 2 (ties go to the smaller index) and a seed count one beyond the
+    // diagram's: both cells are empty.
+    seeds.push(seeds[2]);
+    let surface = Surface::from_mesh(&s).expect("surface");
+    let rvd =
+        RestrictedVoronoi::new(&surface, &to_points(&seeds), &RvdConfig::default()).expect("rvd");
+    let report = check_conformation(&rvd.diagram().combinatorics(), seeds.len() + 1);
+    assert!(report.is_conforming());
+    assert_eq!(report.empty_cells, [4, 5]);
+}
+
+#[test]
+fn fix_repairs_hand_built_diagrams() {
+    let s = sphere();
+    let any = |c: &ViolationCounts| c.total() > 0;
+    check_fix(
+        "seed between two spheres",
+        &two_spheres(),
+        &two_spheres_seeds(),
+        |c| c.several_components == 1,
+        2,
+        0,
+    );
+    check_fix(
+        "one seed on a sphere",
+        &s,
+        &[DVec3::new(0.1, 0.2, 0.9)],
+        |c| c.not_a_disc == 1,
+        1,
+        0,
+    );
+    check_fix(
+        "two seeds on a sphere",
+        &s,
+        &[DVec3::new(0.0, 0.1, 0.9), DVec3::new(0.0, -0.1, -0.9)],
+        |c| c.edge_not_an_arc == 1,
+        1,
+        0,
+    );
+    check_fix(
+        "bands around a torus tube",
+        &thin_torus(0.25, 0.05),
+        &on_centre_circle(8, 0.05),
+        any,
+        1,
+        1,
+    );
+}
+
+#[test]
+fn fix_repairs_too_few_seeds_on_thin_shapes() {
+    // Random seeds on the surface, too few for the thin parts: cells wrap around the tube or
+    // the neck, or reach across it.
+    let thin = thin_torus(0.08, 0.02);
+    let neck = meniscus_mesh::generators::dumbbell(&meniscus_mesh::generators::DumbbellParams {
+        neck_radius: 0.03,
+        target_edge: 0.008,
+        ..Default::default()
+    })
+    .expect("dumbbell");
+    for (name, mesh, count, genus) in [
+        ("thin torus, 60 seeds", &thin, 60, 1),
+        ("thin torus, 150 seeds", &thin, 150, 1),
+        ("thin dumbbell neck, 80 seeds", &neck, 80, 0),
+        ("thin dumbbell neck, 200 seeds", &neck, 200, 0),
+    ] {
+        let seeds = random_points_on(mesh, count, 7);
+        let inserted = check_fix(name, mesh, &seeds, |c| c.total() > 0, 1, genus);
+        assert!(inserted > 0, "{name}");
+    }
+}
