@@ -1,41 +1,66 @@
-//! Times one RVD + centroid pass on the benchmark sphere: `cargo run --release --example pass
-//! -p meniscus-rvd -- SEEDS [THREADS]`.
+//! Times RVD + centroid passes on the benchmark sphere and reports memory:
+//! `cargo run --release --example pass -p meniscus-rvd -- SEEDS [THREADS] [REPEATS]`.
+//! Prints each pass's phases, then the process's resident memory before the first pass and
+//! its peak (VmHWM, Linux) after the last.
 #![allow(clippy::print_stdout)]
 
-use std::time::Instant;
+use meniscus_rvd::RvdConfig;
+use meniscus_rvd::bench::{benchmark_surface, sphere_seeds, time_cvt_pass};
 
-use glam::DVec3;
-use meniscus_mesh::rng::SplitMix64;
-use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface};
+fn status_kib(field: &str) -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with(field))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+        })
+        .unwrap_or(0)
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).map_or(10_000, |s| s.parse().unwrap());
     let threads: usize = args.get(2).map_or(1, |s| s.parse().unwrap());
     let reps: usize = args.get(3).map_or(5, |s| s.parse().unwrap());
-    let freq: u32 = std::env::var("FREQ").map_or(128, |s| s.parse().unwrap());
-    let mesh = meniscus_mesh::generators::icosphere(DVec3::ZERO, 1.0, freq);
-    let surface = Surface::from_mesh(&mesh).unwrap();
-    let mut rng = SplitMix64::new(42);
-    let seeds: Vec<[f64; 3]> = (0..n).map(|_| rng.unit_vector().to_array()).collect();
+    // FREQ=f runs on a smaller icosphere (profiling).
+    let surface = match std::env::var("FREQ").ok().and_then(|f| f.parse().ok()) {
+        Some(f) => meniscus_rvd::Surface::from_mesh(&meniscus_mesh::generators::icosphere(
+            glam::DVec3::ZERO,
+            1.0,
+            f,
+        ))
+        .unwrap(),
+        None => benchmark_surface(),
+    };
+    let seeds = sphere_seeds(n, 42);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
+    let before = status_kib("VmRSS:");
+    let mut times = Vec::new();
     pool.install(|| {
         for _ in 0..reps {
-            let t0 = Instant::now();
-            let rvd = RestrictedVoronoi::new(&surface, &seeds, &RvdConfig::default()).unwrap();
-            let t1 = Instant::now();
-            let cvt = rvd.cvt();
-            let t2 = Instant::now();
+            let (cvt, t) = time_cvt_pass(&surface, &seeds, &RvdConfig::default()).unwrap();
             println!(
-                "seeds {n} threads {threads}: neighbours {:.1} ms, pass {:.1} ms, total {:.1} ms (area {:.12})",
-                (t1 - t0).as_secs_f64() * 1e3,
-                (t2 - t1).as_secs_f64() * 1e3,
-                (t2 - t0).as_secs_f64() * 1e3,
+                "seeds {n} threads {threads}: neighbours {:.1} ms, diagram {:.1} ms, total {:.1} ms (mass {:.12})",
+                t.neighbour_search.as_secs_f64() * 1e3,
+                t.diagram.as_secs_f64() * 1e3,
+                t.total().as_secs_f64() * 1e3,
                 cvt.total_mass()
             );
+            times.push(t.total().as_secs_f64());
         }
     });
+    times.sort_by(f64::total_cmp);
+    let peak = status_kib("VmHWM:");
+    println!(
+        "median {:.1} ms, fastest {:.1} ms; RSS before {} KiB, peak {} KiB, pass peak over base {:.1} bytes/seed",
+        times[times.len() / 2] * 1e3,
+        times[0] * 1e3,
+        before,
+        peak,
+        (peak.saturating_sub(before) * 1024) as f64 / n as f64
+    );
 }

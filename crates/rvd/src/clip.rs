@@ -104,7 +104,7 @@ pub(crate) struct Clipper {
     pub(crate) cell: u32,
     pub(crate) query: QueryScratch,
     /// Extended neighbour lists of seeds whose precomputed list fell short.
-    extended: Vec<(u32, Vec<u32>)>,
+    extended: Vec<(u32, f64, Vec<u32>)>,
     extended_next: usize,
     /// Seeds already reached in the current triangle (doubles as the BFS queue).
     pub(crate) reached: Vec<u32>,
@@ -170,7 +170,7 @@ impl Clipper {
         let mut stop = self.stop_bound(r_t2);
         let mut pos = 0usize;
         let mut ext: Option<usize> = None;
-        while let Some(j) = self.neighbour_at(seeds, i, pos, &mut ext) {
+        while let Some(j) = self.neighbour_at(seeds, i, pos, stop, &mut ext) {
             pos += 1;
             let pj = &seeds.points[j as usize];
             let d2 = squared_distance(pi, pj);
@@ -218,57 +218,64 @@ impl Clipper {
             + 4.0 * (1.0 + 1.0 / SECURITY_SLACK) * delta2
     }
 
-    /// Neighbour number `pos` of internal seed `i`, extending its list when the precomputed
-    /// one is exhausted; `None` once every other seed has been listed.
+    /// Neighbour number `pos` of internal seed `i`, or `None` when no further seed lies
+    /// within squared distance `stop`. Past the precomputed list, the neighbours come from a
+    /// range query of radius² `stop` (sorted the same way, so positions agree), cached per
+    /// worker with the radius it covers.
     #[inline]
     fn neighbour_at<const D: usize>(
         &mut self,
         seeds: &SeedIndex<D>,
         i: u32,
         pos: usize,
+        stop: f64,
         ext: &mut Option<usize>,
     ) -> Option<u32> {
-        let len = match *ext {
-            Some(e) => self.extended[e].1.len(),
-            None => seeds.list_len(),
-        };
-        if pos < len {
-            return Some(match *ext {
-                Some(e) => self.extended[e].1[pos],
-                None => seeds.list(i)[pos],
-            });
+        if ext.is_none() {
+            if pos < seeds.list_len() {
+                return Some(seeds.list(i)[pos]);
+            }
+            if seeds.lists_complete() {
+                return None;
+            }
+            *ext = Some(self.extend(seeds, i, stop));
         }
-        if len + 1 >= seeds.len() {
+        let e = ext.expect("set above");
+        if let Some(&j) = self.extended[e].2.get(pos) {
+            return Some(j);
+        }
+        if self.extended[e].1 >= stop {
             return None;
         }
-        let want = len.max(8) * 2;
-        let e = self.extend(seeds, i, want);
-        *ext = Some(e);
-        self.extended[e].1.get(pos).copied()
+        // A cached list of smaller radius: redo it for this one.
+        *ext = Some(self.extend(seeds, i, stop));
+        self.extended[ext.expect("set above")].2.get(pos).copied()
     }
 
-    fn extend<const D: usize>(&mut self, seeds: &SeedIndex<D>, i: u32, want: usize) -> usize {
+    /// The cache entry holding every seed within squared distance `radius2` of seed `i`.
+    fn extend<const D: usize>(&mut self, seeds: &SeedIndex<D>, i: u32, radius2: f64) -> usize {
         if let Some(e) = self
             .extended
             .iter()
-            .position(|(s, l)| *s == i && (l.len() >= want || l.len() + 1 >= seeds.len()))
+            .position(|(s, r, _)| *s == i && *r >= radius2)
         {
             return e;
         }
         let p = &seeds.points[i as usize];
-        seeds.knn(p, Some(i), want, f64::INFINITY, &mut self.query);
+        seeds.knn(p, Some(i), usize::MAX, radius2, &mut self.query);
         let list: Vec<u32> = self.query.best.iter().map(|&(_, _, j)| j).collect();
-        if let Some(e) = self.extended.iter().position(|(s, _)| *s == i) {
-            self.extended[e].1 = list;
+        let entry = (i, radius2, list);
+        if let Some(e) = self.extended.iter().position(|(s, _, _)| *s == i) {
+            self.extended[e] = entry;
             return e;
         }
         if self.extended.len() < EXTENDED_CACHE {
-            self.extended.push((i, list));
+            self.extended.push(entry);
             self.extended.len() - 1
         } else {
             let e = self.extended_next;
             self.extended_next = (e + 1) % EXTENDED_CACHE;
-            self.extended[e] = (i, list);
+            self.extended[e] = entry;
             e
         }
     }

@@ -28,6 +28,7 @@
 // Fixed-size coordinate arrays are indexed by dimension throughout: index loops read best.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bench;
 mod clip;
 mod combinatorics;
 mod diagram;

@@ -153,6 +153,12 @@ impl<const D: usize> SeedIndex<D> {
                 let mut radius: Option<f64> = None;
                 let mut b0 = first;
                 while b0 < last {
+                    if radius.is_none() {
+                        let p = &self.points[b0];
+                        self.knn(p, Some(b0 as u32), k, f64::INFINITY, &mut scratch.query);
+                        let dk = scratch.query.best.last().map_or(0.0, |b| b.0).sqrt();
+                        radius = Some(dk * 1.15);
+                    }
                     // Grow the bucket while its box stays within the current radius estimate
                     // (so the gathered candidates stay few).
                     let mut lo = [f64::INFINITY; 3];
@@ -174,16 +180,7 @@ impl<const D: usize> SeedIndex<D> {
                         hi = nhi;
                         b1 += 1;
                     }
-                    let r = match radius {
-                        Some(r) => r,
-                        None => {
-                            let p = &self.points[b0];
-                            self.knn(p, Some(b0 as u32), k, f64::INFINITY, &mut scratch.query);
-                            let dk = scratch.query.best.last().map_or(0.0, |b| b.0).sqrt();
-                            let diag = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f64>().sqrt();
-                            dk + diag
-                        }
-                    };
+                    let r = radius.expect("set above");
                     self.gather(
                         &lo,
                         &hi,
@@ -193,32 +190,72 @@ impl<const D: usize> SeedIndex<D> {
                     );
                     let mut widest = 0.0f64;
                     let r2 = r * r;
+                    // Candidate coordinates, coordinate-major (the distance loop vectorises).
+                    let m = scratch.candidates.len();
                     scratch.coords.clear();
-                    scratch
-                        .coords
-                        .extend(scratch.candidates.iter().map(|&j| self.points[j as usize]));
+                    for a in 0..D {
+                        scratch.coords.extend(
+                            scratch
+                                .candidates
+                                .iter()
+                                .map(|&j| self.points[j as usize][a]),
+                        );
+                    }
+                    scratch.dist.clear();
+                    scratch.dist.resize(m, 0.0);
                     for i in b0..b1 {
                         let p = &self.points[i];
+                        let dist = &mut scratch.dist;
+                        dist.fill(0.0);
+                        for a in 0..D {
+                            let pa = p[a];
+                            for (d, &x) in dist.iter_mut().zip(&scratch.coords[a * m..(a + 1) * m])
+                            {
+                                let t = x - pa;
+                                *d += t * t;
+                            }
+                        }
+                        // The k nearest candidates within r, by bounded insertion in the
+                        // order (distance, input index).
                         let near = &mut scratch.near;
                         near.clear();
-                        // Distances to all candidates (a tight loop), keeping those within r.
-                        for (&j, q) in scratch.candidates.iter().zip(&scratch.coords) {
-                            let d = squared_distance(p, q);
-                            if d <= r2 && j as usize != i {
-                                near.push((d, self.original[j as usize], j));
+                        let mut worst = r2;
+                        for (&j, &d) in scratch.candidates.iter().zip(dist.iter()) {
+                            if d > worst || j as usize == i {
+                                continue;
+                            }
+                            let o = self.original[j as usize];
+                            if near.len() == k {
+                                let last = near[k - 1];
+                                if (d, o) >= (last.0, last.1) {
+                                    continue;
+                                }
+                                near.pop();
+                            }
+                            // Insertion by hand (no memmove call for a few elements).
+                            let mut at = near.len();
+                            near.push((d, o, j));
+                            while at > 0 && (near[at - 1].0, near[at - 1].1) > (d, o) {
+                                near[at] = near[at - 1];
+                                at -= 1;
+                            }
+                            near[at] = (d, o, j);
+                            if near.len() == k {
+                                worst = near[k - 1].0;
                             }
                         }
                         let slot = &mut out[(i - first) * k..(i - first + 1) * k];
-                        if near.len() >= k {
-                            near.select_nth_unstable_by(k - 1, cmp_candidates);
-                            let best = &mut near[..k];
-                            best.sort_unstable_by(cmp_candidates);
-                            for (dst, e) in slot.iter_mut().zip(best.iter()) {
+                        if near.len() == k {
+                            for (dst, e) in slot.iter_mut().zip(near.iter()) {
                                 *dst = e.2;
                             }
-                            widest = widest.max(best[k - 1].0);
+                            widest = widest.max(near[k - 1].0);
                         } else {
-                            self.knn(p, Some(i as u32), k, f64::INFINITY, &mut scratch.query);
+                            // Fewer than k within r: try twice the radius, then everything.
+                            self.knn(p, Some(i as u32), k, 4.0 * r2, &mut scratch.query);
+                            if scratch.query.best.len() < k {
+                                self.knn(p, Some(i as u32), k, f64::INFINITY, &mut scratch.query);
+                            }
                             for (dst, e) in slot.iter_mut().zip(&scratch.query.best) {
                                 *dst = e.2;
                             }
@@ -256,7 +293,24 @@ impl<const D: usize> SeedIndex<D> {
                 continue;
             }
             if nd.is_leaf() {
-                out.extend(self.leaf_seeds(nd));
+                // Keep only the seeds themselves within r of the box.
+                for j in self.leaf_seeds(nd) {
+                    let p = &self.points[j as usize];
+                    let mut d2 = 0.0;
+                    for a in 0..3 {
+                        let d = if p[a] < lo[a] {
+                            lo[a] - p[a]
+                        } else if p[a] > hi[a] {
+                            p[a] - hi[a]
+                        } else {
+                            0.0
+                        };
+                        d2 += d * d;
+                    }
+                    if d2 <= limit {
+                        out.push(j);
+                    }
+                }
             } else {
                 stack.push((0.0, nd.first_index));
                 stack.push((0.0, nd.first_index + 1));
@@ -296,6 +350,9 @@ impl<const D: usize> SeedIndex<D> {
                         continue;
                     }
                     let dj = squared_distance(q, &self.points[j as usize]);
+                    if dj > bound {
+                        continue;
+                    }
                     let oj = self.original[j as usize];
                     if best.len() == k {
                         let &(dl, ol, _) = best.last().expect("k > 0");
@@ -416,13 +473,9 @@ fn morton_order<const D: usize>(seeds: &[Point<D>]) -> Vec<u32> {
 struct ListScratch<const D: usize> {
     query: QueryScratch,
     candidates: Vec<u32>,
-    coords: Vec<[f64; D]>,
+    coords: Vec<f64>,
+    dist: Vec<f64>,
     near: Vec<(f64, u32, u32)>,
-}
-
-/// The total order of neighbour candidates: distance, then input index.
-fn cmp_candidates(a: &(f64, u32, u32), b: &(f64, u32, u32)) -> std::cmp::Ordering {
-    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
 }
 
 /// Squared distance between an f64 box and an f32 node box (0 if they overlap).
