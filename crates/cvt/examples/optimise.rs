@@ -31,6 +31,7 @@ fn main() {
         } else {
             Dimension::Isotropic
         },
+        lbfgs_memory: std::env::var("MEMORY").map_or(7, |m| m.parse().expect("MEMORY")),
         ..CvtConfig::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()
