@@ -25,7 +25,7 @@ fn main() {
         "| shape | seeds | triangles in | violations after Lloyd | inserted | RVD + check ms | conform ms | dual ms | min angle ° | mean radius ratio | min radius ratio | valence 6 % |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for (name, mesh, _) in shapes().into_iter().take(2) {
+    for (name, mesh, _) in shapes(true).into_iter().take(2) {
         let seeds = to_points(&lloyd(&mesh, random_points_on(&mesh, count, 11), 5));
         let surface = Surface::from_mesh(&mesh).expect("surface");
         let t0 = Instant::now();

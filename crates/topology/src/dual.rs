@@ -189,8 +189,8 @@ pub fn dual_surface<const D: usize>(
             vertex_of_seed[s as usize] = Some(0);
         }
     }
-    for seed in 0..named {
-        if vertex_of_seed[seed].is_none() && !combinatorics.components_of(seed).is_empty() {
+    for (seed, vertex) in vertex_of_seed.iter().enumerate().take(named) {
+        if vertex.is_none() && !combinatorics.components_of(seed).is_empty() {
             return Err(DualError::SeedWithoutTriangle { seed: seed as u32 });
         }
     }

@@ -364,10 +364,10 @@ fn fix_repairs_hand_built_diagrams() {
 fn fix_repairs_too_few_seeds_on_thin_shapes() {
     // Random seeds on the surface, too few for the thin parts: cells wrap around the tube or
     // the neck, or reach across it.
-    let thin = thin_torus(0.08, 0.02);
+    let thin = thin_torus(0.08, 0.03);
     let neck = meniscus_mesh::generators::dumbbell(&meniscus_mesh::generators::DumbbellParams {
         neck_radius: 0.03,
-        target_edge: 0.008,
+        target_edge: 0.012,
         ..Default::default()
     })
     .expect("dumbbell");

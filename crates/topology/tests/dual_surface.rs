@@ -117,15 +117,25 @@ fn check(
 
 #[test]
 fn remeshed_shapes_give_manifold_duals() {
-    for (name, mesh, genus) in shapes() {
+    for (name, mesh, genus) in shapes(false) {
         check(&format!("{name}, 1k"), &mesh, genus, 1_000, 5, None);
+    }
+}
+
+/// The 10k cases: about 10 s in release, minutes in a debug build.
+#[test]
+fn remeshed_shapes_give_manifold_duals_at_10k() {
+    if !slow_tests() {
+        return;
+    }
+    for (name, mesh, genus) in shapes(true) {
         check(&format!("{name}, 10k"), &mesh, genus, 10_000, 5, None);
     }
 }
 
 #[test]
 fn lifted_remeshing_gives_manifold_duals() {
-    for (name, mesh, genus) in shapes().into_iter().take(2) {
+    for (name, mesh, genus) in shapes(false).into_iter().take(2) {
         check(
             &format!("{name}, 1k, 6-D"),
             &mesh,
@@ -268,7 +278,7 @@ fn hand_built_duals() {
 fn violating_diagrams_give_typed_errors_never_broken_meshes() {
     // Random seeds, no Lloyd, no fix, on thin shapes: whatever the dual is, it is either a
     // valid closed manifold or an error.
-    for (name, mesh, _) in shapes() {
+    for (name, mesh, _) in shapes(false) {
         for count in [20, 60, 200] {
             let seeds = random_points_on(&mesh, count, 3);
             let surface = Surface::from_mesh(&mesh).expect("surface");

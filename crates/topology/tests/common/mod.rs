@@ -10,19 +10,25 @@ use meniscus_mesh::generators::{
 use meniscus_mesh::rng::SplitMix64;
 use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface};
 
-/// The shapes of the remeshing acceptance list, fine enough for 10k seeds (30k–60k
-/// triangles), with their genus.
-pub fn shapes() -> Vec<(&'static str, TriMesh, i64)> {
+/// Whether the slow cases run (`MENISCUS_SLOW_TESTS=1`).
+pub fn slow_tests() -> bool {
+    std::env::var("MENISCUS_SLOW_TESTS").is_ok_and(|v| v == "1")
+}
+
+/// The shapes of the remeshing acceptance list with their genus: `fine` ones for 10k seeds
+/// (30k–60k triangles), coarse ones for 1k seeds (5k–10k triangles).
+pub fn shapes(fine: bool) -> Vec<(&'static str, TriMesh, i64)> {
+    let k = if fine { 1.0 } else { 2.5 };
     vec![
         (
             "icosphere",
-            icosphere(DVec3::new(0.1, -0.2, 0.3), 1.0, 48),
+            icosphere(DVec3::new(0.1, -0.2, 0.3), 1.0, if fine { 48 } else { 20 }),
             0,
         ),
         (
             "torus",
             torus(&TorusParams {
-                target_edge: 0.02,
+                target_edge: 0.02 * k,
                 ..TorusParams::default()
             })
             .expect("torus"),
@@ -31,7 +37,7 @@ pub fn shapes() -> Vec<(&'static str, TriMesh, i64)> {
         (
             "dumbbell",
             dumbbell(&DumbbellParams {
-                target_edge: 0.006,
+                target_edge: 0.006 * k,
                 ..DumbbellParams::default()
             })
             .expect("dumbbell"),
@@ -40,7 +46,7 @@ pub fn shapes() -> Vec<(&'static str, TriMesh, i64)> {
         (
             "bumpy noisy blob",
             bumpy_blob(&BumpyBlobParams {
-                target_edge: 0.03,
+                target_edge: 0.03 * k,
                 radial_noise: 0.2,
                 tangential_noise: 0.1,
                 ..BumpyBlobParams::default()
