@@ -1,1 +1,81 @@
-//! meniscus-volume (work in progress).
+//! Local volume control for the remeshing step of meniscus: the signed volume between the
+//! remeshed surface `S_new` and the advected surface `S_adv` inside each seed's Voronoi cell
+//! (the seed paper's Fig. 4), and its minimisation by moving the vertices of `S_new` along
+//! their normals.
+//!
+//! # What is computed
+//!
+//! Seeds `p_i` define Voronoi cells `Ω_i` of 3-D space, held fixed. For closed, outward
+//! oriented surfaces the local volume of seed `i` is
+//!
+//! ```text
+//! V_i = vol(In(S_new) ∩ Ω_i) − vol(In(S_adv) ∩ Ω_i),
+//! ```
+//!
+//! the signed volume of the region between `S_new ∩ Ω_i` and `S_adv ∩ Ω_i`, closed by pieces
+//! of the Voronoi walls (positive where `S_new` encloses more). It is evaluated by the
+//! divergence theorem about one common origin `o` (by default the centre of the bounding box
+//! of both surfaces), as the cone volume of the region's closed boundary:
+//!
+//! ```text
+//! V_i = Σ_{pieces of S_new in Ω_i} cone_o − Σ_{pieces of S_adv in Ω_i} cone_o + Σ_j W_ij,
+//! cone_o(polygon) = Σ_{fan triangles abc} (1/6) (a − o) · ((b − o) × (c − o)),
+//! ```
+//!
+//! where the pieces are the polygons of the restricted Voronoi diagram of the seeds on each
+//! surface (`meniscus-rvd`), and `W_ij` is the cone volume of the **wall** between cells `i`
+//! and `j`: the planar region of their bisector plane bounded by the arcs the two surfaces
+//! trace on it (the restricted Voronoi arcs of the pair: `S_new`'s reversed, `S_adv`'s
+//! forward) and by closing paths joining their end points. The wall lies in the plane
+//! through `m_ij = (p_i + p_j)/2`, so
+//!
+//! ```text
+//! W_ij = (1/3) A_ij · (m_ij − o),   A_ij = ½ Σ_{loop segments u → w} (u − m_ij) × (w − m_ij),
+//! ```
+//!
+//! with `A_ij` pointing from cell `i` into cell `j`. Each wall is computed **once** per pair,
+//! from cell `i`'s pieces (`i < j`), and enters `V_i` with `+` and `V_j` with `−`: walls cancel
+//! exactly in the sum, and `Σ_i V_i = V(S_new) − V(S_adv)` up to rounding whatever the
+//! combinatorics (the pieces of each surface tile it, so their cones add up to its volume).
+//!
+//! **Closing paths** (module [`walls`]). An arc of `(i, j)` ends at a triple point, where
+//! the cell of a third seed `k` meets the two; it lies on the Voronoi edge of `(i, j, k)`. An
+//! `S_new` arc end and an `S_adv` arc end with the same third seed are joined along that edge
+//! (exact). When the two surfaces' arcs do not match (an arc on one surface only, several
+//! arcs, different third seeds), the left-over ends are paired by nearest distance and joined
+//! through the Voronoi vertex of the four seeds involved (exact for a flip of the dual
+//! between the surfaces) or, failing that, by a straight segment in the bisector plane
+//! (approximate: such cells are listed in [`LocalVolumes::inexact_cells`] and their `V_i`
+//! depends slightly on `o`; the identity above still holds). [`LocalVolumes::closings`]
+//! counts the paths of each kind.
+//!
+//! When every closing path is exact and every Voronoi edge runs unbroken between the two
+//! triple points it joins, the boundary of each cell's region is closed and `V_i` is the
+//! volume defined above, independent of `o`. It is exact for any seeds, on or off the
+//! surfaces.
+//!
+//! # Minimisation
+//!
+//! [`optimise_volume`] moves vertex `k` of `S_new` to `x_k + d_k n_k` (unit area-weighted
+//! normals) and minimises `Σ_i V_i² + μ Σ_edges ā² (d_a − d_b)²` by Gauss–Newton with the
+//! exact Jacobian `∂V_i/∂d_k = n_k · ∫_{S_new ∩ Ω_i} φ_k N dA` (module [`optimise`] has the
+//! details), with an optional global volume constraint. The cells stay those of the seeds.
+//!
+//! Results are the same bits for any number of threads: per-seed sums run in a fixed order
+//! and walls are added in seed-pair order.
+
+mod cells;
+mod error;
+mod local;
+pub mod optimise;
+mod sparse;
+pub mod walls;
+
+pub use error::{SurfaceRole, VolumeError};
+pub use local::{
+    LocalVolumes, VolumeJacobian, local_volumes, local_volumes_about, local_volumes_with_jacobian,
+};
+pub use optimise::{
+    GlobalVolumeReport, StopReason, VolumeConfig, VolumeFigures, VolumeReport, optimise_volume,
+};
+pub use walls::ClosingCounts;

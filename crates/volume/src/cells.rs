@@ -1,0 +1,280 @@
+//! What one surface contributes to every cell: the cone volume of its pieces, the arcs it
+//! traces on each Voronoi wall (their area vector and end points), and for `S_new` the
+//! Jacobian row of the cell (how the cell's volume changes when a vertex moves).
+//!
+//! Everything is read from the stored restricted Voronoi diagram of the seeds on the surface,
+//! seed by seed (in parallel; each seed's sums run over its pieces in triangle order, so the
+//! result does not depend on the number of threads).
+
+use glam::DVec3;
+use meniscus_rvd::{Diagram, EdgeSupport, PieceView, VertexLabel};
+use rayon::prelude::*;
+
+/// One end of an arc of a seed pair `(i, j)` on one surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ArcEnd {
+    /// The third seed `k` of the triple point where the arc ends (the cells of `i`, `j` and
+    /// `k` meet there, so the point lies on the Voronoi edge of `i, j, k`); `None` when the
+    /// arc ends on a boundary edge of the surface.
+    pub third: Option<u32>,
+    /// The point.
+    pub point: DVec3,
+}
+
+/// What one surface contributes to the wall of one seed pair `(i, j)`, `i < j`, with the
+/// arcs oriented as the boundary of cell `i`'s pieces runs (counter-clockwise seen from
+/// outside the surface).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct PairSide {
+    /// The other seed `j`.
+    pub neighbour: u32,
+    /// `Σ (u − m) × (w − m)` over the pair's segments `u → w`, with `m` the midpoint of the
+    /// two seeds: twice the area vector of the arcs as an open chain about `m`.
+    pub twice_area: DVec3,
+    /// Points where an arc starts (in segment order).
+    pub starts: Vec<ArcEnd>,
+    /// Points where an arc ends (in segment order).
+    pub ends: Vec<ArcEnd>,
+}
+
+/// What one surface contributes to one cell.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct CellSide {
+    /// `Σ (1/6) (a − o) · ((b − o) × (c − o))` over the fan triangles of the cell's pieces.
+    pub cone: f64,
+    /// The walls with every neighbour `j > i` whose bisector the cell's pieces touch, sorted
+    /// by neighbour.
+    pub pairs: Vec<PairSide>,
+    /// Jacobian row (only for `S_new`, when asked): `(vertex k, ∂V_i/∂d_k)` sorted by vertex,
+    /// where `d_k` moves vertex `k` along its direction `n_k`.
+    pub jacobian: Vec<(u32, f64)>,
+}
+
+/// How the Jacobian is formed: per-vertex directions of motion and per-triangle area vectors
+/// of `S_new`.
+pub(crate) struct JacobianInput<'a> {
+    /// The direction vertex `k` moves along.
+    pub directions: &'a [DVec3],
+    /// Per triangle, `(b − a) × (c − a) / 2`.
+    pub area_vectors: &'a [DVec3],
+}
+
+/// The end of a bisector segment, before arcs are told apart from boundaries.
+#[derive(Clone, Copy)]
+enum SegmentEnd {
+    /// A triple point; the third seed.
+    Triple(u32),
+    /// A point on mesh edge `(a, b)` (sorted vertex indices).
+    Edge(u32, u32),
+}
+
+struct Segment {
+    neighbour: u32,
+    from: DVec3,
+    to: DVec3,
+    start: SegmentEnd,
+    end: SegmentEnd,
+}
+
+/// The per-cell contributions of one surface, for every seed.
+pub(crate) fn gather(
+    diagram: &Diagram<'_, 3>,
+    seeds: &[DVec3],
+    origin: DVec3,
+    jacobian: Option<&JacobianInput<'_>>,
+) -> Vec<CellSide> {
+    (0..seeds.len())
+        .into_par_iter()
+        .map(|i| gather_cell(diagram, i, seeds, origin, jacobian))
+        .collect()
+}
+
+fn gather_cell(
+    diagram: &Diagram<'_, 3>,
+    seed: usize,
+    seeds: &[DVec3],
+    origin: DVec3,
+    jacobian: Option<&JacobianInput<'_>>,
+) -> CellSide {
+    let triangles = diagram.surface().triangles();
+    let mut six_cone = 0.0;
+    let mut segments: Vec<Segment> = Vec::new();
+    let mut row: Vec<(u32, f64)> = Vec::new();
+    let mut points: Vec<DVec3> = Vec::new();
+    for piece in diagram.pieces_of_seed(seed) {
+        let n = piece.len();
+        let tri = triangles[piece.triangle()];
+        points.clear();
+        points.extend((0..n).map(|k| DVec3::from_array(piece.point(k))));
+        let a = points[0] - origin;
+        for k in 1..n.saturating_sub(1) {
+            six_cone += a.dot((points[k] - origin).cross(points[k + 1] - origin));
+        }
+        if let Some(input) = jacobian {
+            push_jacobian(&piece, tri, input, &mut row);
+        }
+        for k in 0..n {
+            let EdgeSupport::Bisector(j) = piece.edge_support(k) else {
+                continue;
+            };
+            if (j as usize) <= seed {
+                continue;
+            }
+            let next = (k + 1) % n;
+            segments.push(Segment {
+                neighbour: j,
+                from: points[k],
+                to: points[next],
+                start: segment_end(piece.label(k), tri, true),
+                end: segment_end(piece.label(next), tri, false),
+            });
+        }
+    }
+    // Stable: within a pair, segments stay in piece order.
+    segments.sort_by_key(|s| s.neighbour);
+    let mut pairs = Vec::new();
+    let mut g = 0;
+    while g < segments.len() {
+        let j = segments[g].neighbour;
+        let mut h = g + 1;
+        while h < segments.len() && segments[h].neighbour == j {
+            h += 1;
+        }
+        let m = 0.5 * (seeds[seed] + seeds[j as usize]);
+        pairs.push(pair_side(j, m, &segments[g..h]));
+        g = h;
+    }
+    if jacobian.is_some() {
+        row.sort_by_key(|e| e.0);
+        row.dedup_by(|later, kept| {
+            if later.0 == kept.0 {
+                kept.1 += later.1;
+                true
+            } else {
+                false
+            }
+        });
+    }
+    CellSide {
+        cone: six_cone / 6.0,
+        pairs,
+        jacobian: row,
+    }
+}
+
+/// The end of a bisector segment from its vertex label. `at_start` tells whether the vertex
+/// starts the segment (a triple point's third seed is then the arriving bisector) or ends it
+/// (the leaving one).
+fn segment_end(label: VertexLabel, tri: [u32; 3], at_start: bool) -> SegmentEnd {
+    match label {
+        VertexLabel::TriplePoint {
+            neighbours: [n0, n1],
+        } => SegmentEnd::Triple(if at_start { n0 } else { n1 }),
+        VertexLabel::EdgeBisector { edge, .. } => {
+            let a = tri[edge as usize];
+            let b = tri[(edge as usize + 1) % 3];
+            SegmentEnd::Edge(a.min(b), a.max(b))
+        }
+        // A bisector segment never ends at a triangle corner (both lines of a corner are
+        // triangle edges); keep a key that cannot match anything, so it becomes a boundary end.
+        VertexLabel::Corner { vertex, .. } => SegmentEnd::Edge(vertex, u32::MAX),
+    }
+}
+
+/// Area vector and arc ends of one pair's segments. A mesh-edge point where one segment ends
+/// and another starts is inside an arc; a mesh-edge point left unpaired is on the surface
+/// boundary and ends an arc there.
+fn pair_side(neighbour: u32, m: DVec3, segments: &[Segment]) -> PairSide {
+    let mut twice_area = DVec3::ZERO;
+    let mut starts = Vec::new();
+    let mut ends = Vec::new();
+    // (edge key, is an end, segment order, point)
+    let mut edge_points: Vec<((u32, u32), bool, usize, DVec3)> = Vec::new();
+    for (k, s) in segments.iter().enumerate() {
+        twice_area += (s.from - m).cross(s.to - m);
+        match s.start {
+            SegmentEnd::Triple(third) => starts.push(ArcEnd {
+                third: Some(third),
+                point: s.from,
+            }),
+            SegmentEnd::Edge(a, b) => edge_points.push(((a, b), false, k, s.from)),
+        }
+        match s.end {
+            SegmentEnd::Triple(third) => ends.push(ArcEnd {
+                third: Some(third),
+                point: s.to,
+            }),
+            SegmentEnd::Edge(a, b) => edge_points.push(((a, b), true, k, s.to)),
+        }
+    }
+    if !edge_points.is_empty() {
+        edge_points.sort_by_key(|e| (e.0, e.1, e.2));
+        let mut g = 0;
+        while g < edge_points.len() {
+            let key = edge_points[g].0;
+            let mut h = g + 1;
+            while h < edge_points.len() && edge_points[h].0 == key {
+                h += 1;
+            }
+            // Within a key, starts sort before ends: pair them off, the surplus is boundary.
+            let group = &edge_points[g..h];
+            let n_starts = group.iter().filter(|e| !e.1).count();
+            let n_ends = group.len() - n_starts;
+            let paired = n_starts.min(n_ends);
+            for e in &group[paired..n_starts] {
+                starts.push(ArcEnd {
+                    third: None,
+                    point: e.3,
+                });
+            }
+            for e in &group[n_starts + paired..] {
+                ends.push(ArcEnd {
+                    third: None,
+                    point: e.3,
+                });
+            }
+            g = h;
+        }
+    }
+    PairSide {
+        neighbour,
+        twice_area,
+        starts,
+        ends,
+    }
+}
+
+/// Adds the piece's terms of the Jacobian row: moving vertex `k` by `d_k n_k` moves the
+/// surface by `d_k φ_k n_k` (`φ_k` its hat function), which changes the volume inside the
+/// cell by `d_k n_k · ∫_piece φ_k N dA` (`N` the unit normal).
+fn push_jacobian(
+    piece: &PieceView<'_, 3>,
+    tri: [u32; 3],
+    input: &JacobianInput<'_>,
+    row: &mut Vec<(u32, f64)>,
+) {
+    let n = piece.len();
+    let l0 = piece.barycentric(0);
+    // ∫_piece φ_c dA / A_triangle for the three corners c.
+    let mut hat = [0.0; 3];
+    for k in 1..n.saturating_sub(1) {
+        let l1 = piece.barycentric(k);
+        let l2 = piece.barycentric(k + 1);
+        let fraction = chart_cross(l0, l1, l2);
+        for c in 0..3 {
+            hat[c] += fraction * (l0[c] + l1[c] + l2[c]) / 3.0;
+        }
+    }
+    let area_vector = input.area_vectors[piece.triangle()];
+    for c in 0..3 {
+        let v = tri[c];
+        let value = hat[c] * input.directions[v as usize].dot(area_vector);
+        row.push((v, value));
+    }
+}
+
+/// Twice the signed area of the barycentric triangle `(a, b, c)` as a fraction of the
+/// triangle's (in the chart `(λ1, λ2)`).
+fn chart_cross(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> f64 {
+    (b[1] - a[1]) * (c[2] - a[2]) - (b[2] - a[2]) * (c[1] - a[1])
+}

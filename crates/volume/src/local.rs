@@ -1,0 +1,384 @@
+//! Local signed volumes: the entry points [`local_volumes`], [`local_volumes_about`] and
+//! [`local_volumes_with_jacobian`], and the evaluator the optimiser reuses (the `S_adv` side
+//! is computed once, the `S_new` side each time its vertices move).
+
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface};
+use rayon::prelude::*;
+
+use crate::cells::{CellSide, JacobianInput, gather};
+use crate::sparse::SparseRows;
+use crate::walls::{ClosingCounts, wall_volume};
+use crate::{SurfaceRole, VolumeError};
+
+/// The local signed volumes of a pair of surfaces (see the crate documentation for the exact
+/// definition).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocalVolumes {
+    /// `V_i` per seed, in seed order.
+    pub volumes: Vec<f64>,
+    /// The common origin `o` of the cone volumes.
+    pub origin: DVec3,
+    /// `V(S_new)` by [`TriMesh::signed_volume`] (independent of the diagram).
+    pub volume_new: f64,
+    /// `V(S_adv)` by [`TriMesh::signed_volume`].
+    pub volume_adv: f64,
+    /// Number of walls (seed pairs whose arcs appear on either surface).
+    pub walls: usize,
+    /// The closing paths used, summed over all walls.
+    pub closings: ClosingCounts,
+    /// Seeds with a wall closed by an approximate path (rule 3 or an unpaired end), in
+    /// increasing order: their `V_i` is not exactly the volume between the surfaces in the
+    /// cell (the sum over all cells still is).
+    pub inexact_cells: Vec<u32>,
+}
+
+impl LocalVolumes {
+    /// `Σ_i V_i`, summed in seed order.
+    pub fn sum(&self) -> f64 {
+        self.volumes.iter().sum()
+    }
+
+    /// `Σ_i V_i²`, summed in seed order.
+    pub fn sum_of_squares(&self) -> f64 {
+        self.volumes.iter().map(|v| v * v).sum()
+    }
+
+    /// Root mean square of the `V_i` (0 without seeds).
+    pub fn rms(&self) -> f64 {
+        if self.volumes.is_empty() {
+            0.0
+        } else {
+            (self.sum_of_squares() / self.volumes.len() as f64).sqrt()
+        }
+    }
+
+    /// `V(S_new) − V(S_adv)`, which [`LocalVolumes::sum`] equals up to rounding.
+    pub fn volume_difference(&self) -> f64 {
+        self.volume_new - self.volume_adv
+    }
+}
+
+/// `∂V_i/∂d_k`: how the local volume of seed `i` changes when vertex `k` of `S_new` moves by
+/// `d_k` along its direction `n_k` (cells held fixed). Row `i` holds the vertices whose hat
+/// function meets the cell of seed `i` on `S_new`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VolumeJacobian {
+    pub(crate) rows: SparseRows,
+}
+
+impl VolumeJacobian {
+    /// Number of rows (seeds).
+    pub fn row_count(&self) -> usize {
+        self.rows.row_count()
+    }
+
+    /// Number of columns (vertices of `S_new`).
+    pub fn column_count(&self) -> usize {
+        self.rows.column_count()
+    }
+
+    /// Row `i`: `(vertex, ∂V_i/∂d_vertex)`, sorted by vertex.
+    pub fn row(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
+        self.rows.row(i)
+    }
+
+    /// The entry `∂V_i/∂d_k` (zero when not stored).
+    pub fn get(&self, i: usize, k: usize) -> f64 {
+        self.rows.get(i, k)
+    }
+}
+
+/// The local volumes of `s_new` against `s_adv` in the Voronoi cells of `seeds`, with the
+/// origin at the centre of the bounding box of both surfaces' vertices.
+///
+/// Both surfaces should be closed and outward oriented for the volumes to mean what the crate
+/// documentation says; soups are accepted (their walls may need approximate closings, which
+/// [`LocalVolumes::closings`] counts). Fails on an empty seed set, a non-finite seed or
+/// vertex, a surface without triangles, a triangle with a missing vertex, or a failure of the
+/// diagram (naming the surface).
+pub fn local_volumes(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+) -> Result<LocalVolumes, VolumeError> {
+    check_inputs(s_new, s_adv, seeds)?;
+    local_volumes_about(s_new, s_adv, seeds, default_origin(s_new, s_adv))
+}
+
+/// Like [`local_volumes`] with the origin `o` of the cone volumes given. The volumes do not
+/// depend on `o` except in [`LocalVolumes::inexact_cells`] (and by rounding); the sum over
+/// cells never does. Also fails on a non-finite origin.
+pub fn local_volumes_about(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+    origin: DVec3,
+) -> Result<LocalVolumes, VolumeError> {
+    check_inputs(s_new, s_adv, seeds)?;
+    if !origin.is_finite() {
+        return Err(VolumeError::NonFiniteOrigin);
+    }
+    let evaluator = Evaluator::new(s_adv, seeds, origin)?;
+    Ok(evaluator.evaluate(s_new, None)?.volumes)
+}
+
+/// Like [`local_volumes`], with the Jacobian of the volumes with respect to moving each
+/// vertex `k` of `s_new` along `directions[k]` (for instance its unit normal). Also fails if
+/// `directions` does not have one entry per vertex of `s_new`, or one is not finite.
+pub fn local_volumes_with_jacobian(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+    directions: &[DVec3],
+) -> Result<(LocalVolumes, VolumeJacobian), VolumeError> {
+    check_inputs(s_new, s_adv, seeds)?;
+    check_directions(s_new, directions)?;
+    let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv))?;
+    let evaluation = evaluator.evaluate(s_new, Some(directions))?;
+    let jacobian = evaluation
+        .jacobian
+        .expect("asked for the Jacobian, so it is there");
+    Ok((evaluation.volumes, jacobian))
+}
+
+pub(crate) fn check_directions(s_new: &TriMesh, directions: &[DVec3]) -> Result<(), VolumeError> {
+    if directions.len() != s_new.vertex_count() {
+        return Err(VolumeError::LengthMismatch {
+            what: "directions (one per vertex of S_new)",
+            expected: s_new.vertex_count(),
+            found: directions.len(),
+        });
+    }
+    if directions.iter().any(|d| !d.is_finite()) {
+        return Err(VolumeError::BadConfig {
+            field: "directions",
+            expected: "finite vectors",
+        });
+    }
+    Ok(())
+}
+
+/// The centre of the bounding box of both surfaces' vertices.
+pub(crate) fn default_origin(s_new: &TriMesh, s_adv: &TriMesh) -> DVec3 {
+    match (s_new.bounding_box(), s_adv.bounding_box()) {
+        (Some((a, b)), Some((c, d))) => 0.5 * (a.min(c) + b.max(d)),
+        (Some((a, b)), None) | (None, Some((a, b))) => 0.5 * (a + b),
+        (None, None) => DVec3::ZERO,
+    }
+}
+
+/// Validates what both entry points need, naming the first problem.
+pub(crate) fn check_inputs(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+) -> Result<(), VolumeError> {
+    if seeds.is_empty() {
+        return Err(VolumeError::NoSeeds);
+    }
+    if let Some(seed) = seeds.iter().position(|p| !p.is_finite()) {
+        return Err(VolumeError::NonFiniteSeed { seed });
+    }
+    for (mesh, surface) in [(s_new, SurfaceRole::New), (s_adv, SurfaceRole::Advected)] {
+        check_mesh(mesh, surface)?;
+    }
+    Ok(())
+}
+
+pub(crate) fn check_mesh(mesh: &TriMesh, surface: SurfaceRole) -> Result<(), VolumeError> {
+    if mesh.triangle_count() == 0 {
+        return Err(VolumeError::EmptySurface { surface });
+    }
+    if let Some(vertex) = mesh.positions().iter().position(|p| !p.is_finite()) {
+        return Err(VolumeError::NonFiniteVertex { surface, vertex });
+    }
+    let n = mesh.vertex_count();
+    for (triangle, tri) in mesh.triangles().iter().enumerate() {
+        if let Some(&vertex) = tri.iter().find(|&&v| v as usize >= n) {
+            return Err(VolumeError::BadTriangle {
+                surface,
+                triangle,
+                vertex,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// One evaluation of the local volumes of some `S_new`.
+pub(crate) struct Evaluation {
+    pub volumes: LocalVolumes,
+    pub jacobian: Option<VolumeJacobian>,
+}
+
+/// The fixed side of the computation: seeds, origin and the `S_adv` contributions.
+pub(crate) struct Evaluator {
+    seeds: Vec<DVec3>,
+    seed_points: Vec<[f64; 3]>,
+    origin: DVec3,
+    adv: Vec<CellSide>,
+    volume_adv: f64,
+}
+
+impl Evaluator {
+    /// Computes the diagram of the seeds on `s_adv` once (inputs already checked).
+    pub fn new(s_adv: &TriMesh, seeds: &[DVec3], origin: DVec3) -> Result<Self, VolumeError> {
+        let seed_points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
+        let adv = surface_cells(
+            s_adv,
+            SurfaceRole::Advected,
+            seeds,
+            &seed_points,
+            origin,
+            None,
+        )?;
+        Ok(Self {
+            seeds: seeds.to_vec(),
+            seed_points,
+            origin,
+            adv,
+            volume_adv: s_adv.signed_volume(),
+        })
+    }
+
+    /// The origin of the cone volumes.
+    pub fn origin(&self) -> DVec3 {
+        self.origin
+    }
+
+    /// The local volumes of `s_new` (checked by the caller), with the Jacobian along
+    /// `directions` when given.
+    pub fn evaluate(
+        &self,
+        s_new: &TriMesh,
+        directions: Option<&[DVec3]>,
+    ) -> Result<Evaluation, VolumeError> {
+        let area_vectors: Vec<DVec3>;
+        let input = match directions {
+            Some(directions) => {
+                area_vectors = (0..s_new.triangle_count())
+                    .map(|t| {
+                        let [a, b, c] = s_new.triangle_corners(t);
+                        0.5 * (b - a).cross(c - a)
+                    })
+                    .collect();
+                Some(JacobianInput {
+                    directions,
+                    area_vectors: &area_vectors,
+                })
+            }
+            None => None,
+        };
+        let new = surface_cells(
+            s_new,
+            SurfaceRole::New,
+            &self.seeds,
+            &self.seed_points,
+            self.origin,
+            input.as_ref(),
+        )?;
+        let n = self.seeds.len();
+        // Per seed: its cone difference plus its walls with larger neighbours.
+        let per_seed: Vec<(f64, Vec<Wall>, ClosingCounts)> = (0..n)
+            .into_par_iter()
+            .map(|i| self.cell_walls(i, &new[i], &self.adv[i]))
+            .collect();
+        let mut volumes: Vec<f64> = per_seed.iter().map(|s| s.0).collect();
+        let mut closings = ClosingCounts::default();
+        let mut inexact = vec![false; n];
+        let mut walls = 0;
+        for (i, (_, seed_walls, counts)) in per_seed.iter().enumerate() {
+            walls += seed_walls.len();
+            closings.add(counts);
+            for wall in seed_walls {
+                volumes[wall.neighbour as usize] -= wall.volume;
+                if !wall.exact {
+                    inexact[i] = true;
+                    inexact[wall.neighbour as usize] = true;
+                }
+            }
+        }
+        let jacobian = input.map(|_| VolumeJacobian {
+            rows: SparseRows::from_rows(
+                s_new.vertex_count(),
+                new.iter().map(|c| c.jacobian.as_slice()),
+            ),
+        });
+        Ok(Evaluation {
+            volumes: LocalVolumes {
+                volumes,
+                origin: self.origin,
+                volume_new: s_new.signed_volume(),
+                volume_adv: self.volume_adv,
+                walls,
+                closings,
+                inexact_cells: (0..n as u32).filter(|&i| inexact[i as usize]).collect(),
+            },
+            jacobian,
+        })
+    }
+
+    /// `cone_new − cone_adv + Σ_{j>i} W_ij` for seed `i`, its walls and their
+    /// closing counts.
+    fn cell_walls(
+        &self,
+        i: usize,
+        new: &CellSide,
+        adv: &CellSide,
+    ) -> (f64, Vec<Wall>, ClosingCounts) {
+        let mut value = new.cone - adv.cone;
+        let mut walls = Vec::with_capacity(new.pairs.len().max(adv.pairs.len()));
+        let mut counts = ClosingCounts::default();
+        let (mut a, mut b) = (0, 0);
+        // Merge the two sorted pair lists.
+        while a < new.pairs.len() || b < adv.pairs.len() {
+            let ja = new.pairs.get(a).map_or(u32::MAX, |p| p.neighbour);
+            let jb = adv.pairs.get(b).map_or(u32::MAX, |p| p.neighbour);
+            let j = ja.min(jb);
+            let pn = (ja == j).then(|| &new.pairs[a]);
+            let pa = (jb == j).then(|| &adv.pairs[b]);
+            a += usize::from(pn.is_some());
+            b += usize::from(pa.is_some());
+            let (w, c) = wall_volume(i, j as usize, pn, pa, &self.seeds, self.origin);
+            value += w;
+            counts.add(&c);
+            walls.push(Wall {
+                neighbour: j,
+                volume: w,
+                exact: c.is_exact(),
+            });
+        }
+        (value, walls, counts)
+    }
+}
+
+/// The wall of a seed `i` with a neighbour `j > i`.
+struct Wall {
+    neighbour: u32,
+    /// `W_ij`, seen from cell `i`.
+    volume: f64,
+    /// Whether every closing path was exact.
+    exact: bool,
+}
+
+/// The per-cell contributions of one surface (diagram computed here).
+fn surface_cells(
+    mesh: &TriMesh,
+    role: SurfaceRole,
+    seeds: &[DVec3],
+    seed_points: &[[f64; 3]],
+    origin: DVec3,
+    jacobian: Option<&JacobianInput<'_>>,
+) -> Result<Vec<CellSide>, VolumeError> {
+    let rvd_error = |source| VolumeError::Rvd {
+        surface: role,
+        source,
+    };
+    let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
+    let rvd =
+        RestrictedVoronoi::new(&surface, seed_points, &RvdConfig::default()).map_err(rvd_error)?;
+    let diagram = rvd.diagram();
+    Ok(gather(&diagram, seeds, origin, jacobian))
+}

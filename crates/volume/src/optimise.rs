@@ -1,0 +1,583 @@
+//! The minimisation of `Σ V_i²` by moving the vertices of `S_new` along their normals, the
+//! optional global volume constraint, the configuration and the report.
+//!
+//! **Variables.** Vertex `k` moves to `x_k = x⁰_k + d_k n_k`, with `x⁰` the input position
+//! and `n_k` the area-weighted unit normal of the input `S_new` ([`TriMesh::vertex_normals`]),
+//! both fixed during the optimisation; the seeds, hence the Voronoi cells, stay fixed too.
+//!
+//! **Objective.** `E(d) = Σ_i V_i(d)² + μ Σ_{edges ab} ā_ab² (d_a − d_b)²`, where `μ` is
+//! [`VolumeConfig::smoothing`] and `ā_ab` the mean of the two end points' area shares
+//! (`a_k = ⅓ Σ` of the areas of the triangles at `k`, on the input `S_new`). The smoothing
+//! term keeps the offset field smooth, so triangles keep their shape; its units match the
+//! first term's (volume²), so `μ` is dimensionless.
+//!
+//! **Iteration** (Gauss–Newton). With `J` the exact Jacobian `∂V_i/∂d_k = n_k · ∫_{cell i on
+//! S_new} φ_k N dA` (cells fixed; `φ_k` the hat function of vertex `k`, `N` the unit normal)
+//! and `L` the weighted graph Laplacian of the smoothing term, solve
+//! `(JᵀJ + μ L) Δ = −(Jᵀ V + μ L d)` by preconditioned conjugate gradients (Jacobi), scale `Δ`
+//! down so that no `|Δ_k|` exceeds [`VolumeConfig::max_step`] times the vertex's mean edge
+//! length `h_k`, then try `d + t Δ` for `t = 1, ½, ¼, …` ([`VolumeConfig::max_halvings`]),
+//! each clamped to `|d_k| ≤` [`VolumeConfig::max_offset`]` · h_k`, until `E` decreases. Stop
+//! when the RMS of the `V_i` is below [`VolumeConfig::relative_tolerance`] times its initial
+//! value, after [`VolumeConfig::max_iterations`] iterations, or when no step decreases `E`.
+//! Vertices with a zero normal (no non-degenerate triangle) or no edge do not move.
+//!
+//! **Global constraint** (optional, [`VolumeConfig::target_volume`]): afterwards, one
+//! uniform offset `c` along the normals (`x_k + c n_k`) brings `V(S_new)` to the target, by
+//! Newton's method on the cubic `V(c)` with its exact derivative. Reported apart
+//! ([`GlobalVolumeReport`]).
+
+use std::time::Instant;
+
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+use serde::{Deserialize, Serialize};
+
+use crate::VolumeError;
+use crate::local::{Evaluation, Evaluator, check_inputs, default_origin};
+use crate::sparse::SparseRows;
+use crate::walls::ClosingCounts;
+
+/// Newton iterations at most for the global offset.
+const GLOBAL_NEWTON_ITERATIONS: u32 = 30;
+/// The global offset stops once `|V − target|` is below this fraction of `|target|`.
+const GLOBAL_RELATIVE_TOLERANCE: f64 = 1e-14;
+
+/// Parameters of [`optimise_volume`]. Lengths are relative to each vertex's mean incident edge
+/// length on the input `S_new`, so the defaults hold at any scale. Reads from RON/JSON with
+/// every field optional (defaults below) and unknown fields refused.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VolumeConfig {
+    /// Gauss–Newton iterations at most (each computes the diagram on the moved `S_new` once,
+    /// more when the step is halved). 0 measures without moving. Default 4.
+    pub max_iterations: u32,
+    /// Stop once the RMS of the local volumes is at most this fraction of its initial value;
+    /// in `[0, 1)`. Default `1e-3`.
+    pub relative_tolerance: f64,
+    /// `μ`, the weight of the smoothness term (dimensionless, `≥ 0`). Default `1e-2`.
+    pub smoothing: f64,
+    /// Largest change of a vertex offset in one iteration, as a fraction of the vertex's mean
+    /// edge length; in `(0, 1]`. Default `0.05`.
+    pub max_step: f64,
+    /// Largest total offset of a vertex, as a fraction of its mean edge length; in `(0, 1]`.
+    /// Default `0.25`.
+    pub max_offset: f64,
+    /// Step halvings tried when a full step does not decrease the objective. Default 4.
+    pub max_halvings: u32,
+    /// Conjugate-gradient iterations per Gauss–Newton step at most (`≥ 1`). Default 200.
+    pub linear_max_iterations: u32,
+    /// Relative residual at which conjugate gradients stop; in `(0, 1)`. Default `1e-8`.
+    pub linear_tolerance: f64,
+    /// Global volume constraint, off (`None`) by default: after the local minimisation a
+    /// uniform offset along the normals brings `V(S_new)` to this value (volume units of the
+    /// mesh; positive, e.g. the initial volume of an incompressible flow).
+    pub target_volume: Option<f64>,
+}
+
+impl Default for VolumeConfig {
+    fn default() -> Self {
+        Self {
+            max_iterations: 4,
+            relative_tolerance: 1e-3,
+            smoothing: 1e-2,
+            max_step: 0.05,
+            max_offset: 0.25,
+            max_halvings: 4,
+            linear_max_iterations: 200,
+            linear_tolerance: 1e-8,
+            target_volume: None,
+        }
+    }
+}
+
+impl VolumeConfig {
+    /// Checks every field against its documented range, naming the first one out of it.
+    pub fn validate(&self) -> Result<(), VolumeError> {
+        let bad = |field, expected| Err(VolumeError::BadConfig { field, expected });
+        if !(0.0..1.0).contains(&self.relative_tolerance) {
+            return bad("relative_tolerance", "in [0, 1)");
+        }
+        if !(self.smoothing >= 0.0 && self.smoothing.is_finite()) {
+            return bad("smoothing", "finite and >= 0");
+        }
+        if !(self.max_step > 0.0 && self.max_step <= 1.0) {
+            return bad("max_step", "in (0, 1]");
+        }
+        if !(self.max_offset > 0.0 && self.max_offset <= 1.0) {
+            return bad("max_offset", "in (0, 1]");
+        }
+        if self.linear_max_iterations == 0 {
+            return bad("linear_max_iterations", ">= 1");
+        }
+        if !(self.linear_tolerance > 0.0 && self.linear_tolerance < 1.0) {
+            return bad("linear_tolerance", "in (0, 1)");
+        }
+        if let Some(v) = self.target_volume
+            && !(v > 0.0 && v.is_finite())
+        {
+            return bad("target_volume", "finite and > 0");
+        }
+        Ok(())
+    }
+}
+
+/// Why the minimisation stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum StopReason {
+    /// The RMS of the local volumes reached the relative tolerance (or was zero).
+    Converged,
+    /// [`VolumeConfig::max_iterations`] iterations were made.
+    IterationLimit,
+    /// No step along the Gauss–Newton direction decreased the objective.
+    Stalled,
+}
+
+/// The local volumes at one state, as reported.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VolumeFigures {
+    /// `Σ_i V_i²`.
+    pub sum_of_squares: f64,
+    /// RMS of the `V_i`.
+    pub rms: f64,
+    /// `Σ_i V_i`.
+    pub sum: f64,
+    /// `V(S_new) − V(S_adv)` (mesh volumes).
+    pub volume_difference: f64,
+    /// `(V(S_new) − V(S_adv)) / V(S_adv)`.
+    pub relative_volume_difference: f64,
+    /// The closing paths of the walls.
+    pub closings: ClosingCounts,
+}
+
+impl VolumeFigures {
+    fn of(ev: &Evaluation) -> Self {
+        let v = &ev.volumes;
+        Self {
+            sum_of_squares: v.sum_of_squares(),
+            rms: v.rms(),
+            sum: v.sum(),
+            volume_difference: v.volume_difference(),
+            relative_volume_difference: v.volume_difference() / v.volume_adv,
+            closings: v.closings,
+        }
+    }
+}
+
+/// The global volume constraint's step, reported apart from the local minimisation.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GlobalVolumeReport {
+    /// The target volume.
+    pub target_volume: f64,
+    /// The uniform offset along the normals (length units).
+    pub offset: f64,
+    /// `V(S_new)` before the offset (after the local minimisation).
+    pub volume_before: f64,
+    /// `V(S_new)` after it.
+    pub volume_after: f64,
+    /// Newton iterations.
+    pub newton_iterations: u32,
+    /// The local volumes after the offset.
+    pub after: VolumeFigures,
+}
+
+/// What [`optimise_volume`] did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VolumeReport {
+    /// Number of seeds (cells).
+    pub cells: usize,
+    /// Vertices of `S_new`.
+    pub vertices: usize,
+    /// Vertices held fixed (zero normal or no edge).
+    pub fixed_vertices: usize,
+    /// Gauss–Newton iterations accepted.
+    pub iterations: u32,
+    /// Diagrams of the seeds on `S_new` computed (one per trial step, plus the first).
+    pub evaluations: u32,
+    /// Conjugate-gradient iterations, summed over the Gauss–Newton steps.
+    pub linear_iterations: u32,
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// `V(S_adv)`.
+    pub volume_adv: f64,
+    /// Before any motion.
+    pub before: VolumeFigures,
+    /// After the local minimisation (before the global constraint).
+    pub after: VolumeFigures,
+    /// `E` before and after (with the smoothing term).
+    pub objective_before: f64,
+    /// See [`VolumeReport::objective_before`].
+    pub objective_after: f64,
+    /// Largest `|d_k|` (length units).
+    pub max_offset: f64,
+    /// Largest `|d_k| / h_k`.
+    pub max_relative_offset: f64,
+    /// The global constraint's step, when configured.
+    pub global: Option<GlobalVolumeReport>,
+    /// Seconds spent on the diagram of `S_adv` (once per call).
+    pub seconds_advected: f64,
+    /// Seconds for the whole call.
+    pub seconds: f64,
+}
+
+/// Moves the vertices of `s_new` along their normals to minimise the sum of squared local
+/// volumes against `s_adv` in the Voronoi cells of `seeds` (see the module documentation),
+/// then applies the global volume constraint when configured. Returns the moved mesh (the
+/// same triangles; positions only changed) and the report.
+///
+/// Fails like [`crate::local_volumes`], and on a configuration value out of range.
+pub fn optimise_volume(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+    config: &VolumeConfig,
+) -> Result<(TriMesh, VolumeReport), VolumeError> {
+    let start = Instant::now();
+    config.validate()?;
+    check_inputs(s_new, s_adv, seeds)?;
+    let normals = s_new.vertex_normals();
+    let geometry = Geometry::of(s_new, &normals);
+    let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv))?;
+    let seconds_advected = start.elapsed().as_secs_f64();
+    let mu = config.smoothing;
+    let n = s_new.vertex_count();
+    let x0 = s_new.positions();
+
+    let mut mesh = s_new.clone();
+    let mut d = vec![0.0; n];
+    let mut ev = evaluator.evaluate(&mesh, Some(&normals))?;
+    let mut evaluations = 1;
+    let before = VolumeFigures::of(&ev);
+    let objective_before = before.sum_of_squares;
+    let mut objective = objective_before;
+    let mut iterations = 0;
+    let mut linear_iterations = 0;
+    let target_rms = config.relative_tolerance * before.rms;
+    let mut stop = StopReason::IterationLimit;
+    let mut trial = s_new.clone();
+    let mut step = vec![0.0; n];
+    let mut d_try = vec![0.0; n];
+    for _ in 0..config.max_iterations {
+        if ev.volumes.rms() <= target_rms {
+            stop = StopReason::Converged;
+            break;
+        }
+        let jacobian = &ev
+            .jacobian
+            .as_ref()
+            .expect("evaluated with the Jacobian")
+            .rows;
+        linear_iterations += gauss_newton_step(
+            jacobian,
+            &ev.volumes.volumes,
+            &d,
+            &geometry,
+            mu,
+            config,
+            &mut step,
+        );
+        let ratio = step
+            .iter()
+            .zip(&geometry.edge_length)
+            .filter(|(_, h)| **h > 0.0)
+            .map(|(s, h)| s.abs() / (config.max_step * h))
+            .fold(0.0, f64::max);
+        if ratio > 1.0 {
+            step.iter_mut().for_each(|s| *s /= ratio);
+        }
+        let mut t = 1.0;
+        let mut accepted = false;
+        for _ in 0..=config.max_halvings {
+            for k in 0..n {
+                let limit = config.max_offset * geometry.edge_length[k];
+                d_try[k] = (d[k] + t * step[k]).clamp(-limit, limit);
+            }
+            place(&mut trial, x0, &normals, &d_try, 0.0);
+            let ev_try = evaluator.evaluate(&trial, Some(&normals))?;
+            evaluations += 1;
+            let objective_try = ev_try.volumes.sum_of_squares() + mu * geometry.energy(&d_try);
+            if objective_try < objective {
+                std::mem::swap(&mut d, &mut d_try);
+                std::mem::swap(&mut mesh, &mut trial);
+                ev = ev_try;
+                objective = objective_try;
+                accepted = true;
+                break;
+            }
+            t *= 0.5;
+        }
+        if !accepted {
+            stop = StopReason::Stalled;
+            break;
+        }
+        iterations += 1;
+    }
+    if stop == StopReason::IterationLimit && ev.volumes.rms() <= target_rms {
+        stop = StopReason::Converged;
+    }
+    let after = VolumeFigures::of(&ev);
+    let (max_offset, max_relative_offset) =
+        d.iter()
+            .zip(&geometry.edge_length)
+            .fold((0.0f64, 0.0f64), |(a, r), (dk, h)| {
+                let rel = if *h > 0.0 { dk.abs() / h } else { 0.0 };
+                (a.max(dk.abs()), r.max(rel))
+            });
+    let global = match config.target_volume {
+        Some(target) => {
+            let (offset, newton_iterations) =
+                global_offset(&mesh, &normals, target, evaluator.origin());
+            let volume_before = mesh.signed_volume();
+            place(&mut mesh, x0, &normals, &d, offset);
+            let ev_global = evaluator.evaluate(&mesh, None)?;
+            Some(GlobalVolumeReport {
+                target_volume: target,
+                offset,
+                volume_before,
+                volume_after: mesh.signed_volume(),
+                newton_iterations,
+                after: VolumeFigures::of(&ev_global),
+            })
+        }
+        None => None,
+    };
+    let report = VolumeReport {
+        cells: seeds.len(),
+        vertices: n,
+        fixed_vertices: geometry.fixed.iter().filter(|f| **f).count(),
+        iterations,
+        evaluations,
+        linear_iterations,
+        stop,
+        volume_adv: ev.volumes.volume_adv,
+        before,
+        after,
+        objective_before,
+        objective_after: objective,
+        max_offset,
+        max_relative_offset,
+        global,
+        seconds_advected,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    Ok((mesh, report))
+}
+
+/// Sets `mesh`'s positions to `x⁰_k + (d_k + offset) n_k`.
+fn place(mesh: &mut TriMesh, x0: &[DVec3], normals: &[DVec3], d: &[f64], offset: f64) {
+    for (k, p) in mesh.positions_mut().iter_mut().enumerate() {
+        *p = x0[k] + (d[k] + offset) * normals[k];
+    }
+}
+
+/// What the optimiser needs of the input `S_new`: its edges with their smoothing weights, each
+/// vertex's mean edge length, and which vertices are held fixed.
+struct Geometry {
+    /// Unique edges `(a, b)`, `a < b`, with weight `ā_ab²`.
+    edges: Vec<(u32, u32, f64)>,
+    /// Mean length of the edges at each vertex (0 without edges).
+    edge_length: Vec<f64>,
+    /// Per vertex: `Σ` of the weights of its edges (the Laplacian's diagonal).
+    laplacian_diagonal: Vec<f64>,
+    /// Vertices that do not move.
+    fixed: Vec<bool>,
+}
+
+impl Geometry {
+    fn of(mesh: &TriMesh, normals: &[DVec3]) -> Self {
+        let n = mesh.vertex_count();
+        let mut area = vec![0.0; n];
+        let mut keys: Vec<(u32, u32)> = Vec::with_capacity(3 * mesh.triangle_count());
+        for (t, tri) in mesh.triangles().iter().enumerate() {
+            let [p, q, r] = mesh.triangle_corners(t);
+            let share = 0.5 * (q - p).cross(r - p).length() / 3.0;
+            for k in 0..3 {
+                area[tri[k] as usize] += share;
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if a != b {
+                    keys.push((a.min(b), a.max(b)));
+                }
+            }
+        }
+        keys.sort_unstable();
+        keys.dedup();
+        let positions = mesh.positions();
+        let mut length_sum = vec![0.0; n];
+        let mut degree = vec![0u32; n];
+        let mut laplacian_diagonal = vec![0.0; n];
+        let edges: Vec<(u32, u32, f64)> = keys
+            .iter()
+            .map(|&(a, b)| {
+                let (ia, ib) = (a as usize, b as usize);
+                let l = positions[ia].distance(positions[ib]);
+                length_sum[ia] += l;
+                length_sum[ib] += l;
+                degree[ia] += 1;
+                degree[ib] += 1;
+                let mean = 0.5 * (area[ia] + area[ib]);
+                let w = mean * mean;
+                laplacian_diagonal[ia] += w;
+                laplacian_diagonal[ib] += w;
+                (a, b, w)
+            })
+            .collect();
+        let edge_length: Vec<f64> = (0..n)
+            .map(|k| {
+                if degree[k] > 0 {
+                    length_sum[k] / f64::from(degree[k])
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let fixed = (0..n)
+            .map(|k| normals[k] == DVec3::ZERO || edge_length[k].is_nan() || edge_length[k] <= 0.0)
+            .collect();
+        Self {
+            edges,
+            edge_length,
+            laplacian_diagonal,
+            fixed,
+        }
+    }
+
+    /// `Σ_e w_e (d_a − d_b)²`.
+    fn energy(&self, d: &[f64]) -> f64 {
+        self.edges
+            .iter()
+            .map(|&(a, b, w)| {
+                let g = d[a as usize] - d[b as usize];
+                w * g * g
+            })
+            .sum()
+    }
+
+    /// `y += μ L x`.
+    fn add_laplacian(&self, mu: f64, x: &[f64], y: &mut [f64]) {
+        if mu == 0.0 {
+            return;
+        }
+        for &(a, b, w) in &self.edges {
+            let g = mu * w * (x[a as usize] - x[b as usize]);
+            y[a as usize] += g;
+            y[b as usize] -= g;
+        }
+    }
+}
+
+/// Solves `(JᵀJ + μL) Δ = −(JᵀV + μ L d)` over the moving vertices by Jacobi-preconditioned
+/// conjugate gradients (fixed vertices keep `Δ = 0`); returns the iterations used.
+fn gauss_newton_step(
+    jacobian: &SparseRows,
+    volumes: &[f64],
+    d: &[f64],
+    geometry: &Geometry,
+    mu: f64,
+    config: &VolumeConfig,
+    step: &mut [f64],
+) -> u32 {
+    let n = step.len();
+    let transpose = jacobian.transpose();
+    let rows = jacobian.row_count();
+    let mut diagonal = vec![0.0; n];
+    for (k, dk) in diagonal.iter_mut().enumerate() {
+        *dk =
+            transpose.row(k).map(|(_, v)| v * v).sum::<f64>() + mu * geometry.laplacian_diagonal[k];
+    }
+    let active: Vec<bool> = (0..n)
+        .map(|k| !geometry.fixed[k] && diagonal[k] > 0.0)
+        .collect();
+    let mut scratch = vec![0.0; rows];
+    // y = A x, masked.
+    let apply = |x: &[f64], y: &mut [f64], scratch: &mut [f64]| {
+        jacobian.multiply(x, scratch);
+        transpose.multiply(scratch, y);
+        geometry.add_laplacian(mu, x, y);
+        for k in 0..n {
+            if !active[k] {
+                y[k] = 0.0;
+            }
+        }
+    };
+    let mut b = vec![0.0; n];
+    transpose.multiply(volumes, &mut b);
+    geometry.add_laplacian(mu, d, &mut b);
+    for k in 0..n {
+        b[k] = if active[k] { -b[k] } else { 0.0 };
+    }
+    step.iter_mut().for_each(|s| *s = 0.0);
+    let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+    let b_norm = dot(&b, &b).sqrt();
+    if b_norm == 0.0 {
+        return 0;
+    }
+    let precondition = |r: &[f64], z: &mut [f64]| {
+        for k in 0..n {
+            z[k] = if active[k] { r[k] / diagonal[k] } else { 0.0 };
+        }
+    };
+    let mut r = b.clone();
+    let mut z = vec![0.0; n];
+    precondition(&r, &mut z);
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    let mut ap = vec![0.0; n];
+    let mut iterations = 0;
+    while iterations < config.linear_max_iterations {
+        apply(&p, &mut ap, &mut scratch);
+        let pap = dot(&p, &ap);
+        if pap.is_nan() || pap <= 0.0 {
+            break;
+        }
+        let alpha = rz / pap;
+        for k in 0..n {
+            step[k] += alpha * p[k];
+            r[k] -= alpha * ap[k];
+        }
+        iterations += 1;
+        if dot(&r, &r).sqrt() <= config.linear_tolerance * b_norm {
+            break;
+        }
+        precondition(&r, &mut z);
+        let rz_next = dot(&r, &z);
+        let beta = rz_next / rz;
+        rz = rz_next;
+        for k in 0..n {
+            p[k] = z[k] + beta * p[k];
+        }
+    }
+    iterations
+}
+
+/// The uniform offset `c` with `V(x + c n) = target` (Newton, exact derivative), and the
+/// iterations used. Volumes are taken about `origin` for conditioning.
+fn global_offset(mesh: &TriMesh, normals: &[DVec3], target: f64, origin: DVec3) -> (f64, u32) {
+    let base: Vec<DVec3> = mesh.positions().iter().map(|&p| p - origin).collect();
+    let triangles = mesh.triangles();
+    let mut c = 0.0;
+    let mut iterations = 0;
+    while iterations < GLOBAL_NEWTON_ITERATIONS {
+        let at = |k: u32| base[k as usize] + c * normals[k as usize];
+        let mut volume = 0.0;
+        let mut slope = 0.0;
+        for &[a, b, cc] in triangles {
+            let (pa, pb, pc) = (at(a), at(b), at(cc));
+            volume += pa.dot(pb.cross(pc));
+            slope += normals[a as usize].dot(pb.cross(pc))
+                + normals[b as usize].dot(pc.cross(pa))
+                + normals[cc as usize].dot(pa.cross(pb));
+        }
+        volume /= 6.0;
+        slope /= 6.0;
+        let residual = volume - target;
+        if residual.abs() <= GLOBAL_RELATIVE_TOLERANCE * target.abs()
+            || slope.is_nan()
+            || slope <= 0.0
+        {
+            break;
+        }
+        c -= residual / slope;
+        iterations += 1;
+    }
+    (c, iterations)
+}
