@@ -382,3 +382,90 @@ fn fix_repairs_too_few_seeds_on_thin_shapes() {
         assert!(inserted > 0, "{name}");
     }
 }
+
+#[test]
+fn reports_serialize_with_kinds_and_seeds() {
+    let s = sphere();
+    let surface = Surface::from_mesh(&s).expect("surface");
+    let seeds = to_points(&[DVec3::new(0.0, 0.1, 0.9), DVec3::new(0.0, -0.1, -0.9)]);
+    let rvd = RestrictedVoronoi::new(&surface, &seeds, &RvdConfig::default()).expect("rvd");
+    let report = check_conformation(&rvd.diagram().combinatorics(), seeds.len());
+    let json = serde_json::to_value(&report).expect("json");
+    assert_eq!(
+        json["violations"][0]["EdgeNotAnArc"]["seeds"],
+        serde_json::json!([0, 1])
+    );
+    assert_eq!(json["counts"]["edge_not_an_arc"], 1);
+    let fixed = conform(
+        &surface,
+        &seeds,
+        &RvdConfig::default(),
+        &ConformationConfig::default(),
+    )
+    .expect("conform");
+    let json = serde_json::to_value(&fixed.report).expect("json");
+    assert_eq!(json["initial"]["edge_not_an_arc"], 1);
+    assert_eq!(json["conforming"], true);
+    assert_eq!(
+        json["inserted"]["farthest_arc_point"],
+        fixed.report.inserted.farthest_arc_point
+    );
+}
+
+#[test]
+fn budget_is_respected() {
+    // Bands around a tube need several rounds: a budget of one round and two seeds stops
+    // early and says so.
+    let mesh = thin_torus(0.25, 0.05);
+    let surface = Surface::from_mesh(&mesh).expect("surface");
+    let seeds = to_points(&on_centre_circle(8, 0.05));
+    for (rounds, max_seeds) in [(0, 100), (1, 2), (1, 100)] {
+        let fixed = conform(
+            &surface,
+            &seeds,
+            &RvdConfig::default(),
+            &ConformationConfig {
+                max_rounds: rounds,
+                max_inserted_seeds: max_seeds,
+            },
+        )
+        .expect("conform");
+        let r = &fixed.report;
+        assert!(!r.conforming, "{rounds} rounds, {max_seeds} seeds");
+        assert_eq!(r.rounds.len(), rounds);
+        assert!(r.inserted.total() <= max_seeds);
+        assert_eq!(fixed.seeds.len(), seeds.len() + r.inserted.total());
+        assert_eq!(r.remaining, r.last_check.counts);
+        if rounds == 0 {
+            assert_eq!(r.remaining, r.initial);
+        }
+    }
+}
+
+#[test]
+fn fix_is_deterministic_across_thread_counts() {
+    let mesh = thin_torus(0.08, 0.03);
+    let surface = Surface::from_mesh(&mesh).expect("surface");
+    let seeds = to_points(&random_points_on(&mesh, 60, 7));
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool")
+            .install(|| {
+                let fixed = conform(
+                    &surface,
+                    &seeds,
+                    &RvdConfig::default(),
+                    &ConformationConfig::default(),
+                )
+                .expect("conform");
+                let dual = dual_surface(&fixed.combinatorics, &fixed.seeds, &|p| p).expect("dual");
+                (fixed.seeds, fixed.report, dual.into_mesh().into_parts())
+            })
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.0, b.0, "seeds");
+    assert_eq!(a.1, b.1, "report");
+    assert_eq!(a.2, b.2, "dual");
+}
