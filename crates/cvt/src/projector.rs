@@ -152,18 +152,23 @@ impl SurfaceProjector {
     /// costs a cache miss per node); the results, in input order, do not depend on it.
     /// Missing hints count as out of range.
     pub fn project_all_from(&self, points: &[DVec3], hints: &[u32]) -> Vec<Option<Projection>> {
-        let key = |i: usize| {
-            hints
-                .get(i)
-                .and_then(|&h| self.slot_of.get(h as usize))
-                .copied()
-                .unwrap_or(u32::MAX)
+        // Hinted queries in BVH slot order, the others after them in Morton order.
+        let key = |i: usize| -> (u64, u32) {
+            match hints.get(i).and_then(|&h| self.slot_of.get(h as usize)) {
+                Some(&slot) => (slot as u64, slot),
+                None => ((1 << 63) | self.morton(points[i]), u32::MAX),
+            }
         };
-        let mut order: Vec<(u32, u32)> = (0..points.len()).map(|i| (key(i), i as u32)).collect();
+        let mut order: Vec<(u64, u32, u32)> = (0..points.len())
+            .map(|i| {
+                let (k, slot) = key(i);
+                (k, i as u32, slot)
+            })
+            .collect();
         order.par_sort_unstable();
         let found: Vec<Option<Projection>> = order
             .par_iter()
-            .map(|&(slot, i)| {
+            .map(|&(_, i, slot)| {
                 let q = points[i as usize];
                 if slot == u32::MAX {
                     self.project(q)
@@ -173,7 +178,7 @@ impl SurfaceProjector {
             })
             .collect();
         let mut out = vec![None; points.len()];
-        for (&(_, i), p) in order.iter().zip(found) {
+        for (&(_, i, _), p) in order.iter().zip(found) {
             out[i as usize] = p;
         }
         out
@@ -195,6 +200,25 @@ impl SurfaceProjector {
         }
         let [a, b, c] = self.corners[self.slot_of[p.triangle as usize] as usize];
         (b - a).cross(c - a).normalize_or_zero()
+    }
+
+    /// A 60-bit Morton code of `q` in the mesh's bounding box (clamped; NaN goes to 0).
+    fn morton(&self, q: DVec3) -> u64 {
+        let root = &self.bvh.nodes[0].aabb;
+        let lo = DVec3::from(root.min.to_array().map(f64::from));
+        let hi = DVec3::from(root.max.to_array().map(f64::from));
+        let t = ((q - lo) / (hi - lo).max(DVec3::splat(f64::MIN_POSITIVE)))
+            .clamp(DVec3::ZERO, DVec3::ONE);
+        let spread = |x: f64| -> u64 {
+            let mut v = (x * 1_048_575.0) as u64;
+            v &= 0xF_FFFF;
+            v = (v | (v << 32)) & 0x001F_0000_0000_FFFF;
+            v = (v | (v << 16)) & 0x001F_0000_FF00_00FF;
+            v = (v | (v << 8)) & 0x100F_00F0_0F00_F00F;
+            v = (v | (v << 4)) & 0x10C3_0C30_C30C_30C3;
+            (v | (v << 2)) & 0x1249_2492_4924_9249
+        };
+        spread(t.x) | (spread(t.y) << 1) | (spread(t.z) << 2)
     }
 
     fn search(&self, q: DVec3, hint: Option<u32>) -> Option<Projection> {
