@@ -39,10 +39,18 @@ fn main() {
         .build()
         .unwrap();
     let before = status_kib("VmRSS:");
+    // NEIGHBOURS=k overrides the neighbour-list length (tuning).
+    let mut config = RvdConfig::default();
+    if let Some(k) = std::env::var("NEIGHBOURS")
+        .ok()
+        .and_then(|k| k.parse().ok())
+    {
+        config.neighbours = k;
+    }
     let mut times = Vec::new();
     pool.install(|| {
         for _ in 0..reps {
-            let (cvt, t) = time_cvt_pass(&surface, &seeds, &RvdConfig::default()).unwrap();
+            let (cvt, t) = time_cvt_pass(&surface, &seeds, &config).unwrap();
             println!(
                 "seeds {n} threads {threads}: neighbours {:.1} ms, diagram {:.1} ms, total {:.1} ms (mass {:.12})",
                 t.neighbour_search.as_secs_f64() * 1e3,

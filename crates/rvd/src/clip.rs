@@ -93,17 +93,23 @@ impl<'a, const D: usize> Tri<'a, D> {
 }
 
 /// Per-worker clipping state, reused from piece to piece (no allocation in steady state).
-pub(crate) struct Clipper {
+pub(crate) struct Clipper<const D: usize> {
     pub(crate) lines: Vec<Line>,
     pub(crate) poly: Vec<Vert>,
     next: Vec<Vert>,
-    sides: Vec<bool>,
+    /// Position of each polygon vertex relative to the seed, in `R^D` (parallel to `poly`).
+    ys: Vec<Point<D>>,
+    next_ys: Vec<Point<D>>,
+    /// Side of each vertex during a cut: 1 inside, 0 outside.
+    sides: Vec<u8>,
     /// `ĝ_i` at the corners for the current cell.
     gi: [f64; 3],
+    /// Corners relative to the current seed.
+    offsets: [Point<D>; 3],
     /// Current cell (internal index).
     pub(crate) cell: u32,
     pub(crate) query: QueryScratch,
-    /// Extended neighbour lists of seeds whose precomputed list fell short.
+    /// Extended neighbour lists: (seed, squared radius covered, seeds within it).
     extended: Vec<(u32, f64, Vec<u32>)>,
     extended_next: usize,
     /// Seeds already reached in the current triangle (doubles as the BFS queue).
@@ -113,14 +119,26 @@ pub(crate) struct Clipper {
 /// Number of extended neighbour lists a worker keeps.
 const EXTENDED_CACHE: usize = 8;
 
-impl Clipper {
+/// Bounds of the current polygon used to skip neighbours (see [`Clipper::bounds`]).
+#[derive(Clone, Copy)]
+struct Bounds {
+    /// Squared seed distance beyond which no bisector reaches the polygon.
+    stop: f64,
+    /// Absolute slack of the half-plane filter, less its `d²` part.
+    slack: f64,
+}
+
+impl<const D: usize> Clipper<D> {
     pub(crate) fn new() -> Self {
         Self {
             lines: Vec::with_capacity(32),
             poly: Vec::with_capacity(32),
             next: Vec::with_capacity(32),
+            ys: Vec::with_capacity(32),
+            next_ys: Vec::with_capacity(32),
             sides: Vec::with_capacity(32),
             gi: [0.0; 3],
+            offsets: [[0.0; D]; 3],
             cell: 0,
             query: QueryScratch::default(),
             extended: Vec::new(),
@@ -131,11 +149,16 @@ impl Clipper {
 
     /// Clips triangle `tri` to the cell of internal seed `i`; the polygon is left in
     /// `self.poly` (empty if the cell misses the triangle).
-    pub(crate) fn clip<const D: usize>(&mut self, tri: &Tri<'_, D>, i: u32, seeds: &SeedIndex<D>) {
+    pub(crate) fn clip(&mut self, tri: &Tri<'_, D>, i: u32, seeds: &SeedIndex<D>) {
         let pi = &seeds.points[i as usize];
         self.cell = i;
         let gi = tri.corners.map(|c| squared_distance(c, pi));
         self.gi = gi;
+        for m in 0..3 {
+            for d in 0..D {
+                self.offsets[m][d] = tri.corners[m][d] - pi[d];
+            }
+        }
         // The three edge lines stay at indices 0, 1, 2 from piece to piece.
         if self.lines.len() < 3 {
             self.lines.clear();
@@ -152,6 +175,7 @@ impl Clipper {
         }
         self.lines.truncate(3);
         self.poly.clear();
+        self.ys.clear();
         // Corner m: the edge arriving from corner m−1 lies on λ_{m+1} = 0, the edge leaving
         // to corner m+1 on λ_{m+2} = 0 (counter-clockwise).
         for m in 0..3 {
@@ -165,17 +189,42 @@ impl Clipper {
                 lin: ((m + 1) % 3) as u32,
                 lout: ((m + 2) % 3) as u32,
             });
+            self.ys.push(self.offsets[m]);
         }
-        let r_t2 = gi[0].max(gi[1]).max(gi[2]);
-        let mut stop = self.stop_bound(r_t2);
+        let r_t2 = max3(gi[0], gi[1], gi[2]);
+        let mut bounds = self.bounds(r_t2);
         let mut pos = 0usize;
         let mut ext: Option<usize> = None;
-        while let Some(j) = self.neighbour_at(seeds, i, pos, stop, &mut ext) {
+        while let Some(j) = self.neighbour_at(seeds, i, pos, bounds.stop, &mut ext) {
             pos += 1;
             let pj = &seeds.points[j as usize];
-            let d2 = squared_distance(pi, pj);
-            if d2 > stop {
+            let mut u = [0.0; D];
+            let mut d2 = 0.0;
+            for d in 0..D {
+                u[d] = pj[d] - pi[d];
+                d2 += u[d] * u[d];
+            }
+            if d2 > bounds.stop {
                 break;
+            }
+            // Half-plane filter: f_ij(x) = d² − 2 (x − p_i)·(p_j − p_i); when it is clearly
+            // positive at every vertex (beyond its error bound) the bisector cannot cut: the
+            // exact test would keep every vertex, so skip it.
+            let margin = bounds.slack + 2.0 * FILTER_SLACK * d2;
+            let n = self.ys.len();
+            let mut all_inside = true;
+            for y in &self.ys {
+                let mut s = 0.0;
+                for d in 0..D {
+                    s += y[d] * u[d];
+                }
+                if d2 - 2.0 * s <= margin {
+                    all_inside = false;
+                    break;
+                }
+            }
+            if all_inside {
+                continue;
             }
             let gj = tri.corners.map(|c| squared_distance(c, pj));
             let row = [gj[0] - gi[0], gj[1] - gi[1], gj[2] - gi[2]];
@@ -185,37 +234,53 @@ impl Clipper {
                 g: gj,
                 code: j,
             };
-            match self.cut(tri, line, seeds) {
-                Cut::Unchanged => {}
-                Cut::Empty => {
-                    self.poly.clear();
-                    return;
-                }
-                Cut::Changed => {
-                    stop = self.stop_bound(r_t2);
-                }
+            self.sides.clear();
+            let mut inside = 0usize;
+            for k in 0..n {
+                let v = self.poly[k];
+                let side = self.side(&v, &line, seeds);
+                inside += side as usize;
+                self.sides.push(side as u8);
             }
+            if inside == n {
+                continue;
+            }
+            if inside == 0 {
+                self.poly.clear();
+                self.ys.clear();
+                return;
+            }
+            self.rebuild(tri, line, seeds);
+            bounds = self.bounds(r_t2);
         }
     }
 
-    /// `d²(p_i, p_j)` beyond which no bisector can reach the current polygon: four times the
-    /// squared distance from the seed to the farthest vertex, inflated by relative and
-    /// absolute slacks that cover the rounding of the vertex distances, of the vertex
-    /// positions (their error bounds `err`), and of the corner values `ĝ`.
-    fn stop_bound(&self, r_t2: f64) -> f64 {
+    /// Bounds of the current polygon. With `R²` the largest squared distance from the seed
+    /// to a vertex, `Q` the largest `Σ λ_m ĝ_i(c_m)` and `δ = 3 e R_T` the largest vertex
+    /// position error (`e` the barycentric error bound, `R_T²` the largest `ĝ_i` at the
+    /// corners):
+    /// - the security radius: no seed with `d² > 4 R² (1 + 3s) + s Q + 4 (1 + 1/s) δ²`
+    ///   (`s` = [`SECURITY_SLACK`]) can cut, its bisector lying beyond the polygon even
+    ///   allowing for the rounding of the vertex distances and positions and of the model's
+    ///   corner values;
+    /// - the filter slack `s (Q + 2 d²) + δ²/s` bounds, by the same errors, how far the
+    ///   computed `2 y·u` may sit from the model's `d² − f_ij` at a vertex.
+    fn bounds(&self, r_t2: f64) -> Bounds {
         let mut r2 = 0.0f64;
         let mut q = 0.0f64;
         let mut err = 0.0f64;
         for v in &self.poly {
-            r2 = r2.max(v.r2);
-            q = q.max(v.q);
-            err = err.max(v.err);
+            r2 = if v.r2 > r2 { v.r2 } else { r2 };
+            q = if v.q > q { v.q } else { q };
+            err = if v.err > err { v.err } else { err };
         }
-        // A barycentric error e moves a point by at most 3 e R_T.
         let delta2 = 9.0 * err * err * r_t2;
-        4.0 * r2 * (1.0 + 3.0 * SECURITY_SLACK)
-            + SECURITY_SLACK * q
-            + 4.0 * (1.0 + 1.0 / SECURITY_SLACK) * delta2
+        Bounds {
+            stop: 4.0 * r2 * (1.0 + 3.0 * SECURITY_SLACK)
+                + SECURITY_SLACK * q
+                + 4.0 * (1.0 + 1.0 / SECURITY_SLACK) * delta2,
+            slack: FILTER_SLACK * q + delta2 / FILTER_SLACK,
+        }
     }
 
     /// Neighbour number `pos` of internal seed `i`, or `None` when no further seed lies
@@ -223,7 +288,7 @@ impl Clipper {
     /// range query of radius² `stop` (sorted the same way, so positions agree), cached per
     /// worker with the radius it covers.
     #[inline]
-    fn neighbour_at<const D: usize>(
+    fn neighbour_at(
         &mut self,
         seeds: &SeedIndex<D>,
         i: u32,
@@ -253,7 +318,7 @@ impl Clipper {
     }
 
     /// The cache entry holding every seed within squared distance `radius2` of seed `i`.
-    fn extend<const D: usize>(&mut self, seeds: &SeedIndex<D>, i: u32, radius2: f64) -> usize {
+    fn extend(&mut self, seeds: &SeedIndex<D>, i: u32, radius2: f64) -> usize {
         if let Some(e) = self
             .extended
             .iter()
@@ -280,102 +345,58 @@ impl Clipper {
         }
     }
 
-    /// Sutherland–Hodgman step by one bisector line.
-    fn cut<const D: usize>(&mut self, tri: &Tri<'_, D>, line: Line, seeds: &SeedIndex<D>) -> Cut {
-        let n = self.poly.len();
-        if n > 64 {
-            return self.cut_large(tri, line, seeds);
+    /// Side of vertex `v` of `line` from the barycentric filter, exact when uncertain.
+    #[inline]
+    fn side(&self, v: &Vert, line: &Line, seeds: &SeedIndex<D>) -> bool {
+        let s = line.row[0] * v.lam[0] + line.row[1] * v.lam[1] + line.row[2] * v.lam[2];
+        let b = line.abs * v.err + FILTER_FLOOR;
+        if s > b {
+            true
+        } else if s < -b {
+            false
+        } else {
+            exact_side(&self.lines, self.gi, self.cell, v, line, &seeds.original) > 0
         }
-        let mut inside = 0u64;
-        for (k, v) in self.poly.iter().enumerate() {
-            let s = line.row[0] * v.lam[0] + line.row[1] * v.lam[1] + line.row[2] * v.lam[2];
-            let b = line.abs * v.err + FILTER_FLOOR;
-            let side = if s > b {
-                true
-            } else if s < -b {
-                false
-            } else {
-                exact_side(&self.lines, self.gi, self.cell, v, &line, &seeds.original) > 0
-            };
-            inside |= (side as u64) << k;
-        }
-        let all = if n == 64 { u64::MAX } else { (1u64 << n) - 1 };
-        if inside == all {
-            return Cut::Unchanged;
-        }
-        if inside == 0 {
-            return Cut::Empty;
-        }
-        self.sides.clear();
-        self.sides.extend((0..n).map(|k| inside >> k & 1 == 1));
-        self.rebuild(tri, line, seeds);
-        Cut::Changed
-    }
-
-    /// [`Self::cut`] for polygons of more than 64 vertices (pathological inputs only).
-    #[cold]
-    fn cut_large<const D: usize>(
-        &mut self,
-        tri: &Tri<'_, D>,
-        line: Line,
-        seeds: &SeedIndex<D>,
-    ) -> Cut {
-        self.sides.clear();
-        for v in &self.poly {
-            let s = line.row[0] * v.lam[0] + line.row[1] * v.lam[1] + line.row[2] * v.lam[2];
-            let b = line.abs * v.err + FILTER_FLOOR;
-            let side = if s > b {
-                true
-            } else if s < -b {
-                false
-            } else {
-                exact_side(&self.lines, self.gi, self.cell, v, &line, &seeds.original) > 0
-            };
-            self.sides.push(side);
-        }
-        let inside = self.sides.iter().filter(|&&s| s).count();
-        if inside == self.poly.len() {
-            return Cut::Unchanged;
-        }
-        if inside == 0 {
-            return Cut::Empty;
-        }
-        self.rebuild(tri, line, seeds);
-        Cut::Changed
     }
 
     /// Sutherland–Hodgman rebuild of the polygon from `self.sides`.
-    fn rebuild<const D: usize>(&mut self, tri: &Tri<'_, D>, line: Line, seeds: &SeedIndex<D>) {
+    fn rebuild(&mut self, tri: &Tri<'_, D>, line: Line, seeds: &SeedIndex<D>) {
         let n = self.poly.len();
         let new_line = self.lines.len() as u32;
         self.lines.push(line);
         self.next.clear();
+        self.next_ys.clear();
         for a in 0..n {
             let b = if a + 1 == n { 0 } else { a + 1 };
             let va = self.poly[a];
-            let (ia, ib) = (self.sides[a], self.sides[b]);
+            let (ia, ib) = (self.sides[a] == 1, self.sides[b] == 1);
             if ia {
                 self.next.push(va);
+                self.next_ys.push(self.ys[a]);
                 if !ib {
                     let v = self.intersect(tri, va.lout, new_line, seeds);
+                    self.next_ys.push(self.offset(&v.lam));
                     self.next.push(v);
                 }
             } else if ib {
                 let v = self.intersect(tri, new_line, va.lout, seeds);
+                self.next_ys.push(self.offset(&v.lam));
                 self.next.push(v);
             }
         }
         std::mem::swap(&mut self.poly, &mut self.next);
+        std::mem::swap(&mut self.ys, &mut self.next_ys);
+    }
+
+    /// Position relative to the seed of the barycentric point `lam`.
+    #[inline]
+    fn offset(&self, lam: &[f64; 3]) -> Point<D> {
+        let o = &self.offsets;
+        std::array::from_fn(|d| lam[0] * o[0][d] + lam[1] * o[1][d] + lam[2] * o[2][d])
     }
 
     /// The vertex where lines `lin` (incoming) and `lout` (outgoing) meet.
-    fn intersect<const D: usize>(
-        &self,
-        tri: &Tri<'_, D>,
-        lin: u32,
-        lout: u32,
-        seeds: &SeedIndex<D>,
-    ) -> Vert {
+    fn intersect(&self, tri: &Tri<'_, D>, lin: u32, lout: u32, seeds: &SeedIndex<D>) -> Vert {
         let a = &self.lines[lin as usize];
         let b = &self.lines[lout as usize];
         let (r1, r2) = (a.row, b.row);
@@ -404,8 +425,8 @@ impl Clipper {
         if den > ew {
             let inv = 1.0 / w;
             let lam = [x[0] * inv, x[1] * inv, x[2] * inv];
-            let xmax = x[0].abs().max(x[1].abs()).max(x[2].abs());
-            let lmax = lam[0].abs().max(lam[1].abs()).max(lam[2].abs());
+            let xmax = max3(x[0].abs(), x[1].abs(), x[2].abs());
+            let lmax = max3(lam[0].abs(), lam[1].abs(), lam[2].abs());
             let err = ew * (1.0 + xmax / den) / den + EPS * lmax;
             vert.lam = lam;
             vert.err = err + 6.0 * EPS;
@@ -423,20 +444,23 @@ impl Clipper {
 
     /// `(‖x − p_i‖², Σ λ_v ĝ_i(v))` at barycentric point `lam`.
     #[inline]
-    fn distances<const D: usize>(&self, tri: &Tri<'_, D>, lam: &[f64; 3]) -> (f64, f64) {
+    fn distances(&self, tri: &Tri<'_, D>, lam: &[f64; 3]) -> (f64, f64) {
         let g = self.gi;
         let q = lam[0] * g[0] + lam[1] * g[1] + lam[2] * g[2];
         let e = tri.edge2;
         let r2 = q - (lam[1] * lam[2] * e[0] + lam[2] * lam[0] * e[1] + lam[0] * lam[1] * e[2]);
-        (r2.max(0.0), q.abs())
+        (if r2 > 0.0 { r2 } else { 0.0 }, q.abs())
     }
 }
 
-enum Cut {
-    Unchanged,
-    Empty,
-    Changed,
+#[inline(always)]
+fn max3(a: f64, b: f64, c: f64) -> f64 {
+    let m = if a > b { a } else { b };
+    if m > c { m } else { c }
 }
+
+/// Relative slack of the half-plane filter, far above the rounding of its terms.
+const FILTER_SLACK: f64 = 1e-9;
 
 /// The exact row of a line: unit vector for an edge, `ĝ_j − ĝ_i` for a bisector.
 fn exact_row(line: &Line, gi: [f64; 3]) -> [Expansion; 3] {

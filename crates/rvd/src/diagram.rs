@@ -66,7 +66,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
         let blocks = self.block_count();
         let partials: Vec<Vec<(u32, I::Value)>> = (0..blocks)
             .into_par_iter()
-            .map_init(Clipper::new, |clipper, b| {
+            .map_init(Clipper::<D>::new, |clipper, b| {
                 let mut acc = SparseAccumulator::new();
                 let mut values: Vec<I::Value> = Vec::new();
                 self.visit_block(b, clipper, |piece| {
@@ -112,7 +112,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     /// (within a triangle, in the order the propagation reaches the cells).
     pub fn for_each_piece(&self, mut visit: impl FnMut(&Piece<'_, D>)) {
         let blocks = self.block_count();
-        let mut clipper = Clipper::new();
+        let mut clipper = Clipper::<D>::new();
         for b in 0..blocks {
             self.visit_block(b, &mut clipper, &mut visit);
         }
@@ -126,7 +126,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     pub(crate) fn visit_block(
         &self,
         b: usize,
-        clipper: &mut Clipper,
+        clipper: &mut Clipper<D>,
         mut visit: impl FnMut(&Piece<'_, D>),
     ) {
         let first = b * BLOCK_TRIANGLES;

@@ -173,7 +173,7 @@ impl<const D: usize> SeedIndex<D> {
                             nhi[a] = nhi[a].max(p[a]);
                         }
                         let diag2: f64 = (0..3).map(|a| (nhi[a] - nlo[a]).powi(2)).sum();
-                        if b1 > b0 && radius.is_some_and(|r| diag2 > r * r) {
+                        if b1 > b0 && radius.is_some_and(|r| diag2 > 2.0 * r * r) {
                             break;
                         }
                         lo = nlo;
@@ -215,34 +215,28 @@ impl<const D: usize> SeedIndex<D> {
                                 *d += t * t;
                             }
                         }
-                        // The k nearest candidates within r, by bounded insertion in the
-                        // order (distance, input index).
+                        // The k nearest candidates within r: the k-th smallest distance by
+                        // selection on the bare distances, then the few at most that far
+                        // sorted by (distance, input index).
                         let near = &mut scratch.near;
                         near.clear();
-                        let mut worst = r2;
+                        let within = &mut scratch.within;
+                        within.clear();
                         for (&j, &d) in scratch.candidates.iter().zip(dist.iter()) {
-                            if d > worst || j as usize == i {
-                                continue;
+                            if d <= r2 && j as usize != i {
+                                within.push(d);
                             }
-                            let o = self.original[j as usize];
-                            if near.len() == k {
-                                let last = near[k - 1];
-                                if (d, o) >= (last.0, last.1) {
-                                    continue;
+                        }
+                        if within.len() >= k {
+                            let (_, &mut kth, _) =
+                                within.select_nth_unstable_by(k - 1, f64::total_cmp);
+                            for (&j, &d) in scratch.candidates.iter().zip(dist.iter()) {
+                                if d <= kth && j as usize != i {
+                                    near.push((d, self.original[j as usize], j));
                                 }
-                                near.pop();
                             }
-                            // Insertion by hand (no memmove call for a few elements).
-                            let mut at = near.len();
-                            near.push((d, o, j));
-                            while at > 0 && (near[at - 1].0, near[at - 1].1) > (d, o) {
-                                near[at] = near[at - 1];
-                                at -= 1;
-                            }
-                            near[at] = (d, o, j);
-                            if near.len() == k {
-                                worst = near[k - 1].0;
-                            }
+                            near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                            near.truncate(k);
                         }
                         let slot = &mut out[(i - first) * k..(i - first + 1) * k];
                         if near.len() == k {
@@ -272,6 +266,7 @@ impl<const D: usize> SeedIndex<D> {
     }
 
     /// All seeds whose box lies within squared distance `r2` of the box `[lo, hi]`.
+    #[inline(never)]
     fn gather(
         &self,
         lo: &[f64; 3],
@@ -476,6 +471,7 @@ struct ListScratch<const D: usize> {
     coords: Vec<f64>,
     dist: Vec<f64>,
     near: Vec<(f64, u32, u32)>,
+    within: Vec<f64>,
 }
 
 /// Squared distance between an f64 box and an f32 node box (0 if they overlap).

@@ -43,7 +43,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     pub fn diagram(&self) -> Diagram<'s, D> {
         let blocks: Vec<(Vec<StoredPiece>, Vec<StoredVertex>)> = (0..self.block_count())
             .into_par_iter()
-            .map_init(crate::clip::Clipper::new, |clipper, b| {
+            .map_init(crate::clip::Clipper::<D>::new, |clipper, b| {
                 let mut pieces = Vec::new();
                 let mut vertices = Vec::new();
                 self.visit_block(b, clipper, |p| {
