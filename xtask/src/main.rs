@@ -13,6 +13,7 @@
 mod bench;
 mod check_gltf;
 mod plot;
+mod remesh;
 mod run;
 mod scenario;
 
@@ -29,6 +30,15 @@ commands:
   check-gltf DIR
       validate every .glb under DIR with the Khronos glTF-Validator (installed on first use
       into tools/gltf-validator/node_modules); fails on any error or warning
+  remesh IN OUT --vertices N [--lloyd K] [--newton M] [--anisotropy S] [--seed N]
+      remesh a surface (OBJ, PLY; OUT also .glb) by restricted CVT: K Lloyd (default 5) and
+      M L-BFGS (default 30) iterations, isotropic or, with S > 0, anisotropic (geogram's
+      anisotropy option: s = 0.02 S times the bounding-box diagonal); prints quality, the
+      Hausdorff distance and the time of each phase
+  generate SURFACE OUT
+      write a generated surface (OBJ or PLY), SURFACE written as in a scenario file, e.g.
+      'Sphere(center: (0, 0, 0), radius: 1, mean_edge: 0.01)' or 'Torus((center: (0, 0, 0),
+      axis: (0, 0, 1), major_radius: 1, minor_radius: 0.3, target_edge: 0.02))'
   bench advection [--out FILE] [--threads N,...]
       RK4 advection throughput in the Enright field (default target/bench/advection.json)
 ";
@@ -128,6 +138,22 @@ fn main() -> ExitCode {
                 .map_err(|e| e.to_string())
         }),
         "bench" => Args::parse(rest, &[]).and_then(|args| bench::command(&args)),
+        "remesh" => Args::parse(rest, &[]).and_then(|args| remesh::command(&args)),
+        "generate" => Args::parse(rest, &[]).and_then(|args| {
+            args.only(&[])?;
+            let [Some(spec), Some(out)] = [0, 1].map(|k| args.positional.get(k)) else {
+                return Err("generate needs a surface (RON) and an output path".into());
+            };
+            let mesh = scenario::surface_from_ron(spec)?;
+            meniscus_io::write_mesh(out, &mesh).map_err(|e| e.to_string())?;
+            println!(
+                "wrote {} ({} vertices, {} triangles)",
+                out,
+                mesh.vertex_count(),
+                mesh.triangle_count()
+            );
+            Ok(())
+        }),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -157,6 +157,27 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
+/// Builds a surface from its RON description (a [`SurfaceSpec`]; files relative to the
+/// working directory).
+pub fn surface_from_ron(text: &str) -> Result<TriMesh, String> {
+    let spec: SurfaceSpec = ron::from_str(text).map_err(|e| format!("surface: {e}"))?;
+    let scenario = Scenario {
+        name: "generate".into(),
+        description: String::new(),
+        surface: spec,
+        field: FieldSpec::Enright(Default::default()),
+        start_time: 0.0,
+        dt: 1.0,
+        steps: 1,
+        tracker: TrackerConfig::default(),
+        output: OutputConfig::default(),
+        reference: None,
+    };
+    scenario
+        .initial_surface(Path::new("./generate.ron"))
+        .map_err(|e| e.to_string())
+}
+
 /// Resolves a scenario name (`enright`) or a path (`my/run.ron`) to a file.
 pub fn resolve(name_or_path: &str, scenarios_dir: &Path) -> PathBuf {
     let as_path = PathBuf::from(name_or_path);

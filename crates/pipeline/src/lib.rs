@@ -7,11 +7,14 @@
 //! the stages; it holds no global state, reads no files or environment and prints nothing.
 
 mod config;
+pub mod measure;
+pub mod remesh;
 mod report;
 mod tracker;
 
 pub use config::TrackerConfig;
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;
+pub use remesh::{RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};
 pub use report::{PhaseTimings, StepReport};
 pub use tracker::{FrontTracker, TrackerError};
