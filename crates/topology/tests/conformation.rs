@@ -8,7 +8,7 @@ use common::*;
 use glam::DVec3;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_mesh::{SurfaceMeasures, TriMesh};
-use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface};
+use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface, lift_seeds, spatial_part};
 use meniscus_topology::{
     ConformationConfig, Violation, ViolationCounts, check_conformation, conform, dual_surface,
     self_intersections,
@@ -32,9 +32,7 @@ fn check(name: &str, mesh: &TriMesh, seeds: &[DVec3], expected: &[Violation]) {
     assert!(report.empty_cells.is_empty(), "{name}: no empty cell");
 }
 
-/// Runs the fix on `seeds` and checks that the violations of `before` kinds existed, that the
-/// result conforms, and that its dual is a closed manifold with `components` components of
-/// total genus `genus`, free of self-intersections. Returns the number of inserted seeds.
+/// Runs the fix on `seeds` (in `R^3`) and checks it (see [`check_fix_in`]).
 fn check_fix(
     name: &str,
     mesh: &TriMesh,
@@ -44,9 +42,33 @@ fn check_fix(
     genus: i64,
 ) -> usize {
     let surface = Surface::from_mesh(mesh).expect("surface");
-    let fixed = conform(
+    check_fix_in(
+        name,
+        mesh,
         &surface,
         &to_points(seeds),
+        before,
+        components,
+        genus,
+    )
+}
+
+/// Runs the fix on `seeds` on `surface` (`mesh`, possibly lifted) and checks that the
+/// violations of `before` kinds existed, that the result conforms, and that its dual is a
+/// closed manifold with `components` components of total genus `genus`, free of
+/// self-intersections. Returns the number of inserted seeds.
+fn check_fix_in<const D: usize>(
+    name: &str,
+    mesh: &TriMesh,
+    surface: &Surface<D>,
+    seeds: &[Point<D>],
+    before: impl Fn(&ViolationCounts) -> bool,
+    components: usize,
+    genus: i64,
+) -> usize {
+    let fixed = conform(
+        surface,
+        seeds,
         &RvdConfig::default(),
         &ConformationConfig::default(),
     )
@@ -70,20 +92,22 @@ fn check_fix(
         r.inserted.total(),
         "{name}: rounds add up"
     );
-    for (a, b) in seeds.iter().zip(&fixed.seeds) {
-        assert_eq!(a.to_array(), *b, "{name}: input seeds kept in place");
-    }
-    // Inserted seeds are points of the surface.
+    assert_eq!(
+        &fixed.seeds[..seeds.len()],
+        seeds,
+        "{name}: input seeds kept"
+    );
+    // Inserted seeds are points of the surface (their spatial part, in `R^6`).
     let closest = ClosestPoint::new(mesh);
     let scale = diagonal(mesh);
     for s in &fixed.seeds[seeds.len()..] {
-        let p = DVec3::from_array(*s);
+        let p = spatial_part(s);
         assert!(
             closest.closest(p).distance(p) <= 1e-12 * scale,
             "{name}: inserted seed {p} off the surface"
         );
     }
-    let again = RestrictedVoronoi::new(&surface, &fixed.seeds, &RvdConfig::default())
+    let again = RestrictedVoronoi::new(surface, &fixed.seeds, &RvdConfig::default())
         .expect("rvd")
         .diagram()
         .combinatorics();
@@ -379,6 +403,24 @@ fn fix_repairs_too_few_seeds_on_thin_shapes() {
     ] {
         let seeds = random_points_on(mesh, count, 7);
         let inserted = check_fix(name, mesh, &seeds, |c| c.total() > 0, 1, genus);
+        assert!(inserted > 0, "{name}");
+    }
+    // The same in the lifted space, seeds lifted with their triangle's normal.
+    let closest = ClosestPoint::new(&thin);
+    for (count, factor) in [(60, 0.02), (100, 0.01)] {
+        let name = format!("thin torus, {count} seeds, 6-D, s = {factor} diagonal");
+        let scale = factor * diagonal(&thin);
+        let surface = Surface::<6>::lifted(&thin, scale).expect("lifted");
+        let seeds = random_points_on(&thin, count, 7);
+        let normals: Vec<DVec3> = seeds
+            .iter()
+            .map(|&p| {
+                let [a, b, c] = thin.triangle_corners(closest.closest_with_triangle(p).1);
+                (b - a).cross(c - a).normalize()
+            })
+            .collect();
+        let lifted = lift_seeds(&seeds, &normals, scale).expect("lift");
+        let inserted = check_fix_in(&name, &thin, &surface, &lifted, |c| c.total() > 0, 1, 1);
         assert!(inserted > 0, "{name}");
     }
 }
