@@ -45,6 +45,8 @@ pub(crate) struct CellSide {
     /// The walls with every neighbour `j > i` whose bisector the cell's pieces touch, sorted
     /// by neighbour.
     pub pairs: Vec<PairSide>,
+    /// Every seed whose bisector the cell's pieces touch (smaller indices too), sorted.
+    pub neighbours: Vec<u32>,
     /// Jacobian row (only for `S_new`, when asked): `(vertex k, ∂V_i/∂d_k)` sorted by vertex,
     /// where `d_k` moves vertex `k` along its direction `n_k`.
     pub jacobian: Vec<(u32, f64)>,
@@ -101,6 +103,7 @@ fn gather_cell(
     let mut segments: Vec<Segment> = Vec::new();
     let mut row: Vec<(u32, f64)> = Vec::new();
     let mut points: Vec<DVec3> = Vec::new();
+    let mut neighbours: Vec<u32> = Vec::new();
     for piece in diagram.pieces_of_seed(seed) {
         let n = piece.len();
         let tri = triangles[piece.triangle()];
@@ -117,6 +120,7 @@ fn gather_cell(
             let EdgeSupport::Bisector(j) = piece.edge_support(k) else {
                 continue;
             };
+            neighbours.push(j);
             if (j as usize) <= seed {
                 continue;
             }
@@ -155,9 +159,12 @@ fn gather_cell(
             }
         });
     }
+    neighbours.sort_unstable();
+    neighbours.dedup();
     CellSide {
         cone: six_cone / 6.0,
         pairs,
+        neighbours,
         jacobian: row,
     }
 }

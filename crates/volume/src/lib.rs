@@ -38,22 +38,33 @@
 //! exactly in the sum, and `Σ_i V_i = V(S_new) − V(S_adv)` up to rounding whatever the
 //! combinatorics (the pieces of each surface tile it, so their cones add up to its volume).
 //!
-//! **Closing paths** (module [`walls`]). An arc of `(i, j)` ends at a triple point, where
-//! the cell of a third seed `k` meets the two; it lies on the Voronoi edge of `(i, j, k)`. An
-//! `S_new` arc end and an `S_adv` arc end with the same third seed are joined along that edge
-//! (exact). When the two surfaces' arcs do not match (an arc on one surface only, several
-//! arcs, different third seeds), the left-over ends are paired by nearest distance and joined
-//! through the Voronoi vertex of the four seeds involved (exact for a flip of the dual
-//! between the surfaces) or, failing that, by a straight segment in the bisector plane
-//! (approximate: such cells are listed in [`LocalVolumes::inexact_cells`] and their `V_i`
-//! depends slightly on `o`; the identity above still holds). [`LocalVolumes::closings`]
-//! counts the paths of each kind.
+//! **Closing the walls** (module [`walls`]). Seen from cell `i`, the boundary of
+//! `In(S) ∩ F_ij` (`F_ij` the Voronoi face of the pair) is the surface's arcs reversed plus
+//! the parts of `∂F_ij` inside `In(S)`, which run counter-clockwise from each arc start to
+//! the next arc end (arc ends are triple points, on the sides of `F_ij` carried by the
+//! Voronoi edges of `(i, j, k)`, `k` the third seed). So the wall is
+//! `(In(S_new) − In(S_adv)) ∩ F_ij`, bounded by `−arcs(S_new) + arcs(S_adv)` and closing
+//! paths along `∂F_ij`:
 //!
-//! When every closing path is exact and every Voronoi edge runs unbroken between the two
-//! triple points it joins, the boundary of each cell's region is closed and `V_i` is the
-//! volume defined above, independent of `o`. It is exact for any seeds, on or off the
-//! surfaces.
+//! 1. when the two surfaces' arc ends match one to one by third seed (the common case), the
+//!    closing paths are the segments joining matching ends along their Voronoi edge;
+//! 2. otherwise `F_ij` is computed locally (the bisector plane clipped by the neighbours'
+//!    bisectors) and the boundary walked through its Voronoi vertices wherever
+//!    `χ_new − χ_adv ≠ 0`; a surface with no arc end on the face is wholly inside or outside
+//!    it there, which is read from an adjacent face of the cell, or from the surface's
+//!    winding number; a Voronoi face that no surface crosses but which lies between the
+//!    surfaces (found from those walks) is added as a whole wall;
+//! 3. failing that (an arc on a surface boundary, a face that does not close in its local
+//!    window), straight segments join nearest ends: approximate, counted in
+//!    [`ClosingCounts::direct`], and such cells are listed in
+//!    [`LocalVolumes::inexact_cells`] (their `V_i` depends slightly on `o`; the identity above
+//!    still holds).
 //!
+//! With rules 1 and 2 the boundary of each cell's region is closed and `V_i` is the volume
+//! defined above, independent of `o`, for any seeds, on or off the surfaces (the tests check
+//! it against a brute-force polytope clipping). Not seen: a Voronoi face lying between the
+//! surfaces whose sides no walk reaches.
+
 //! # Minimisation
 //!
 //! [`optimise_volume`] moves vertex `k` of `S_new` to `x_k + d_k n_k` (unit area-weighted

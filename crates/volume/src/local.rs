@@ -9,7 +9,9 @@ use rayon::prelude::*;
 
 use crate::cells::{CellSide, JacobianInput, gather};
 use crate::sparse::SparseRows;
-use crate::walls::{ClosingCounts, wall_volume};
+use crate::walls::{
+    BetweenFace, ClosingCounts, SurfaceView, WallInput, between_face_volume, wall_volume,
+};
 use crate::{SurfaceRole, VolumeError};
 
 /// The local signed volumes of a pair of surfaces (see the crate documentation for the exact
@@ -219,6 +221,7 @@ pub(crate) struct Evaluator {
     seed_points: Vec<[f64; 3]>,
     origin: DVec3,
     adv: Vec<CellSide>,
+    adv_mesh: TriMesh,
     volume_adv: f64,
 }
 
@@ -239,6 +242,7 @@ impl Evaluator {
             seed_points,
             origin,
             adv,
+            adv_mesh: s_adv.clone(),
             volume_adv: s_adv.signed_volume(),
         })
     }
@@ -256,7 +260,7 @@ impl Evaluator {
         directions: Option<&[DVec3]>,
     ) -> Result<Evaluation, VolumeError> {
         let area_vectors: Vec<DVec3>;
-        let input = match directions {
+        let jacobian_input = match directions {
             Some(directions) => {
                 area_vectors = (0..s_new.triangle_count())
                     .map(|t| {
@@ -277,19 +281,33 @@ impl Evaluator {
             &self.seeds,
             &self.seed_points,
             self.origin,
-            input.as_ref(),
+            jacobian_input.as_ref(),
         )?;
         let n = self.seeds.len();
+        let input = WallInput {
+            seeds: &self.seeds,
+            origin: self.origin,
+            new: SurfaceView {
+                cells: &new,
+                mesh: s_new,
+            },
+            adv: SurfaceView {
+                cells: &self.adv,
+                mesh: &self.adv_mesh,
+            },
+        };
         // Per seed: its cone difference plus its walls with larger neighbours.
-        let per_seed: Vec<(f64, Vec<Wall>, ClosingCounts)> = (0..n)
+        let per_seed: Vec<(f64, Vec<Wall>, ClosingCounts, Vec<BetweenFace>)> = (0..n)
             .into_par_iter()
-            .map(|i| self.cell_walls(i, &new[i], &self.adv[i]))
+            .map(|i| self.cell_walls(&input, i))
             .collect();
         let mut volumes: Vec<f64> = per_seed.iter().map(|s| s.0).collect();
         let mut closings = ClosingCounts::default();
         let mut inexact = vec![false; n];
         let mut walls = 0;
-        for (i, (_, seed_walls, counts)) in per_seed.iter().enumerate() {
+        let mut between: Vec<BetweenFace> = Vec::new();
+        for (i, (_, seed_walls, counts, found)) in per_seed.iter().enumerate() {
+            between.extend_from_slice(found);
             walls += seed_walls.len();
             closings.add(counts);
             for wall in seed_walls {
@@ -300,7 +318,26 @@ impl Evaluator {
                 }
             }
         }
-        let jacobian = input.map(|_| VolumeJacobian {
+        // Faces between the surfaces, each once (the first finding in seed order decides).
+        between.sort_by_key(|f| f.seeds);
+        between.dedup_by_key(|f| f.seeds);
+        for face in &between {
+            let [a, b] = face.seeds.map(|s| s as usize);
+            match between_face_volume(&input, face) {
+                Some(w) => {
+                    volumes[a] += w;
+                    volumes[b] -= w;
+                    walls += 1;
+                    closings.between_faces += 1;
+                }
+                None => {
+                    closings.direct += 1;
+                    inexact[a] = true;
+                    inexact[b] = true;
+                }
+            }
+        }
+        let jacobian = jacobian_input.map(|_| VolumeJacobian {
             rows: SparseRows::from_rows(
                 s_new.vertex_count(),
                 new.iter().map(|c| c.jacobian.as_slice()),
@@ -324,24 +361,25 @@ impl Evaluator {
     /// closing counts.
     fn cell_walls(
         &self,
+        input: &WallInput<'_>,
         i: usize,
-        new: &CellSide,
-        adv: &CellSide,
-    ) -> (f64, Vec<Wall>, ClosingCounts) {
+    ) -> (f64, Vec<Wall>, ClosingCounts, Vec<BetweenFace>) {
+        let mut between = Vec::new();
+        let (new, adv) = (&input.new.cells[i], &input.adv.cells[i]);
         let mut value = new.cone - adv.cone;
         let mut walls = Vec::with_capacity(new.pairs.len().max(adv.pairs.len()));
         let mut counts = ClosingCounts::default();
-        let (mut a, mut b) = (0, 0);
-        // Merge the two sorted pair lists.
-        while a < new.pairs.len() || b < adv.pairs.len() {
-            let ja = new.pairs.get(a).map_or(u32::MAX, |p| p.neighbour);
-            let jb = adv.pairs.get(b).map_or(u32::MAX, |p| p.neighbour);
-            let j = ja.min(jb);
-            let pn = (ja == j).then(|| &new.pairs[a]);
-            let pa = (jb == j).then(|| &adv.pairs[b]);
-            a += usize::from(pn.is_some());
-            b += usize::from(pa.is_some());
-            let (w, c) = wall_volume(i, j as usize, pn, pa, &self.seeds, self.origin);
+        // Every neighbour j > i with an arc on either surface, in increasing order.
+        let mut neighbours: Vec<u32> = new
+            .pairs
+            .iter()
+            .chain(&adv.pairs)
+            .map(|p| p.neighbour)
+            .collect();
+        neighbours.sort_unstable();
+        neighbours.dedup();
+        for j in neighbours {
+            let (w, c) = wall_volume(input, i, j as usize, &mut between);
             value += w;
             counts.add(&c);
             walls.push(Wall {
@@ -350,7 +388,7 @@ impl Evaluator {
                 exact: c.is_exact(),
             });
         }
-        (value, walls, counts)
+        (value, walls, counts, between)
     }
 }
 
