@@ -10,8 +10,8 @@
 //!
 //! [`check_conformation`] lists the violations; [`conform`] inserts seeds where they are, one
 //! batch per round, and recomputes the whole diagram after each round (the kernel has no local
-//! update; a round costs one diagram pass, about one Lloyd iteration, and a conforming input
-//! costs none). Where the new seeds go is documented on [`InsertionRule`]: every one is a point
+//! update): the check of a conforming input costs one stored diagram and its combinatorics,
+//! each round one more. Where the new seeds go is documented on [`InsertionRule`]: every one is a point
 //! of the surface by construction (a piece centroid, a point of a Voronoi arc, or a triple
 //! point, all convex combinations of one triangle's corners), so no projection is needed, in
 //! `R^3` as in the lifted `R^6`.

@@ -158,7 +158,8 @@ impl DualSurface {
 }
 
 /// The dual surface of the diagram whose combinatorics these are, on `seeds` (the diagram's
-/// seeds, in its input order), each vertex placed at `project(spatial_part(seed))`. Pass
+/// seeds, in its input order, dimension `D >= 3`), each vertex placed at
+/// `project(spatial_part(seed))`. Pass
 /// `&|p| p` when the seeds already lie on the surface (Lloyd and L-BFGS seeds, and those
 /// [`crate::conform`] inserts, do).
 pub fn dual_surface<const D: usize>(
@@ -166,6 +167,13 @@ pub fn dual_surface<const D: usize>(
     seeds: &[Point<D>],
     project: &dyn Fn(DVec3) -> DVec3,
 ) -> Result<DualSurface, DualError> {
+    // The vertices are the first three coordinates: refuse lower dimensions at compile time.
+    const {
+        assert!(
+            D >= 3,
+            "the dual surface needs seeds of dimension 3 or more"
+        )
+    };
     let named = seeds_named(combinatorics);
     let beyond = combinatorics
         .dual_triangles
