@@ -117,7 +117,7 @@ pub(crate) struct Clipper<const D: usize> {
 }
 
 /// Number of extended neighbour lists a worker keeps.
-const EXTENDED_CACHE: usize = 8;
+const EXTENDED_CACHE: usize = 16;
 
 /// Bounds of the current polygon used to skip neighbours (see [`Clipper::bounds`]).
 #[derive(Clone, Copy)]
@@ -400,20 +400,20 @@ impl<const D: usize> Clipper<D> {
         let a = &self.lines[lin as usize];
         let b = &self.lines[lout as usize];
         let (r1, r2) = (a.row, b.row);
-        let x = [
-            r1[1] * r2[2] - r1[2] * r2[1],
-            r1[2] * r2[0] - r1[0] * r2[2],
-            r1[0] * r2[1] - r1[1] * r2[0],
+        let m = [
+            r1[1] * r2[2],
+            r1[2] * r2[1],
+            r1[2] * r2[0],
+            r1[0] * r2[2],
+            r1[0] * r2[1],
+            r1[1] * r2[0],
         ];
-        let p = [
-            (r1[1] * r2[2]).abs() + (r1[2] * r2[1]).abs(),
-            (r1[2] * r2[0]).abs() + (r1[0] * r2[2]).abs(),
-            (r1[0] * r2[1]).abs() + (r1[1] * r2[0]).abs(),
-        ];
+        let x = [m[0] - m[1], m[2] - m[3], m[4] - m[5]];
+        let perm = m[0].abs() + m[1].abs() + m[2].abs() + m[3].abs() + m[4].abs() + m[5].abs();
         let w = x[0] + x[1] + x[2];
-        // |X̂_k − X_k| ≤ 4ε P_k (entries carry one rounding each); the sum adds 2ε Σ|X̂|.
-        let ew = 8.0 * EPS * (p[0] + p[1] + p[2]);
-        let den = w.abs() - ew;
+        // |X̂_k − X_k| ≤ 4ε P_k (entries carry one rounding each); the sum adds 2ε Σ|X̂|, so
+        // |ŵ − w| ≤ ew. With ew ≤ |ŵ|/2, |λ̂_k − λ_k| ≤ 2 ew (1 + 2 max|λ̂|) / |ŵ| + ε |λ̂_k|.
+        let ew = 8.0 * EPS * perm;
         let mut vert = Vert {
             lam: [0.0; 3],
             err: f64::INFINITY,
@@ -422,14 +422,12 @@ impl<const D: usize> Clipper<D> {
             lin,
             lout,
         };
-        if den > ew {
+        if 2.0 * ew <= w.abs() {
             let inv = 1.0 / w;
             let lam = [x[0] * inv, x[1] * inv, x[2] * inv];
-            let xmax = max3(x[0].abs(), x[1].abs(), x[2].abs());
             let lmax = max3(lam[0].abs(), lam[1].abs(), lam[2].abs());
-            let err = ew * (1.0 + xmax / den) / den + EPS * lmax;
             vert.lam = lam;
-            vert.err = err + 6.0 * EPS;
+            vert.err = 2.0 * ew * inv.abs() * (1.0 + 2.0 * lmax) + EPS * lmax + 6.0 * EPS;
         }
         if vert.err.is_nan() || vert.err > MAX_VERTEX_ERROR {
             vert.lam = exact_vertex(&self.lines, self.gi, lin, lout);
