@@ -10,7 +10,7 @@ use meniscus_io::gltf::write_frame_glb;
 use meniscus_io::{FrameInfo, GltfConfig, GltfSequenceWriter};
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::quality::QualityReport;
-use meniscus_pipeline::{FrontTracker, StepReport};
+use meniscus_pipeline::{FrontTracker, PhaseTimings, StepReport};
 use serde::Serialize;
 
 use crate::plot::{Panel, Series, write_figure};
@@ -38,10 +38,22 @@ pub struct MetricsRow {
     pub quality: QualityReport,
     /// Wall time of the step, in seconds.
     pub step_seconds: f64,
+    /// Wall time per phase.
+    pub timings: PhaseTimings,
+    /// Volume after advection and after the dual (before volume optimisation).
+    pub volume_advected: f64,
+    /// Volume of the dual, before volume optimisation.
+    pub volume_remeshed: f64,
+    /// RVD evaluations of the CVT.
+    pub rvd_evaluations: usize,
+    /// Seeds inserted by the ball-property repair.
+    pub seeds_inserted: usize,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
-mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds";
+mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds,\
+volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
+t_conformation,t_dual,t_volume,t_measure";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -55,6 +67,11 @@ impl MetricsRow {
             area: mesh.area(),
             quality: QualityReport::of(mesh),
             step_seconds: 0.0,
+            timings: PhaseTimings::default(),
+            volume_advected: mesh.signed_volume(),
+            volume_remeshed: mesh.signed_volume(),
+            rvd_evaluations: 0,
+            seeds_inserted: 0,
         }
     }
 
@@ -69,6 +86,11 @@ impl MetricsRow {
             area: report.area,
             quality: report.quality.clone(),
             step_seconds: report.timings.total(),
+            timings: report.timings.clone(),
+            volume_advected: report.volumes.advected,
+            volume_remeshed: report.volumes.remeshed,
+            rvd_evaluations: report.remesh.as_ref().map_or(0, |r| r.cvt.rvd_evaluations),
+            seeds_inserted: report.remesh.as_ref().map_or(0, |r| r.conformation.inserted.total()),
         }
     }
 
@@ -76,7 +98,8 @@ impl MetricsRow {
         let q = &self.quality;
         let _ = writeln!(
             out,
-            "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6}",
+            "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
             self.step,
             self.time,
             self.vertices,
@@ -90,6 +113,18 @@ impl MetricsRow {
             q.max_angle_deg,
             q.mean_min_angle_deg,
             self.step_seconds,
+            self.volume_advected,
+            self.volume_remeshed,
+            self.rvd_evaluations,
+            self.seeds_inserted,
+            self.timings.advect,
+            self.timings.sampling,
+            self.timings.prepare,
+            self.timings.cvt,
+            self.timings.conformation,
+            self.timings.dual,
+            self.timings.volume,
+            self.timings.measure,
         );
     }
 }

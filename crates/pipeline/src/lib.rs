@@ -2,19 +2,23 @@
 //! velocity field, one time step at a time.
 //!
 //! [`FrontTracker::new`] takes a closed, oriented, manifold [`TriMesh`] and a [`TrackerConfig`];
-//! each [`FrontTracker::step`] advects the surface through a [`VelocityField`] and returns a
-//! [`StepReport`] (counts, volumes, quality, time per phase). Only this crate knows the order of
+//! each [`FrontTracker::step`] advects the surface through a [`VelocityField`], samples it
+//! adaptively, remeshes it by restricted CVT (Lopez & Lévy 2012), restores its local volumes
+//! and returns a [`StepReport`] (counts, volumes after each stage, quality, time per phase).
+//! [`remesh`] is the remeshing alone, for a surface at rest. Only this crate knows the order of
 //! the stages; it holds no global state, reads no files or environment and prints nothing.
 
-mod config;
+pub mod config;
 pub mod measure;
 pub mod remesh;
 mod report;
+pub mod sampling;
 mod tracker;
 
-pub use config::TrackerConfig;
+pub use config::{InvariantChecks, RemeshingConfig, TrackerConfig};
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;
 pub use remesh::{RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};
-pub use report::{PhaseTimings, StepReport};
+pub use report::{PhaseTimings, StageVolumes, StepReport};
+pub use sampling::{EdgeBounds, SamplingReport, adaptive_samples};
 pub use tracker::{FrontTracker, TrackerError};

@@ -1,22 +1,60 @@
-//! What one step reports: counts, volumes, quality and the time of each phase.
+//! What one step reports: counts, volumes after each stage, the remeshing's figures, quality
+//! and the time of each phase.
 
 use meniscus_mesh::quality::QualityReport;
+use meniscus_volume::VolumeReport;
 use serde::Serialize;
 
-/// Wall time of each phase of a step, in seconds.
+use crate::remesh::RemeshReport;
+use crate::sampling::SamplingReport;
+
+/// Wall time of each phase of a step, in seconds (0 for a phase that did not run).
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PhaseTimings {
     /// Moving the vertices through the field.
     pub advect: f64,
-    /// Measuring the result (volume, area, quality).
+    /// Adaptive sampling of the seeds.
+    pub sampling: f64,
+    /// Preparing the remeshing (RVD surface, projection BVH).
+    pub prepare: f64,
+    /// Lloyd and L-BFGS.
+    pub cvt: f64,
+    /// Ball-property check and repair.
+    pub conformation: f64,
+    /// Building the dual surface.
+    pub dual: f64,
+    /// Local volume optimisation.
+    pub volume: f64,
+    /// Invariant checks and measuring the result (volume, area, quality).
     pub measure: f64,
 }
 
 impl PhaseTimings {
     /// Sum of all phases.
     pub fn total(&self) -> f64 {
-        self.advect + self.measure
+        self.advect
+            + self.sampling
+            + self.prepare
+            + self.cvt
+            + self.conformation
+            + self.dual
+            + self.volume
+            + self.measure
     }
+}
+
+/// The enclosed volume after each stage of a step.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct StageVolumes {
+    /// Before the step.
+    pub before: f64,
+    /// After advection.
+    pub advected: f64,
+    /// After remeshing (the dual), before volume optimisation; the advected volume when the
+    /// step does not remesh.
+    pub remeshed: f64,
+    /// At the end of the step.
+    pub after: f64,
 }
 
 /// The outcome of one [`crate::FrontTracker::step`].
@@ -30,16 +68,22 @@ pub struct StepReport {
     pub vertices: usize,
     /// Triangles of the new surface.
     pub triangles: usize,
-    /// Enclosed volume before the step.
-    pub volume_before: f64,
-    /// Enclosed volume after the step.
+    /// Enclosed volume at the end of the step.
     pub volume: f64,
     /// `100 (V - V0) / V0`, V0 the polyhedral volume of the initial surface.
     pub volume_change_pct: f64,
+    /// Volumes after each stage.
+    pub volumes: StageVolumes,
     /// Surface area after the step.
     pub area: f64,
     /// Triangle quality of the new surface.
     pub quality: QualityReport,
+    /// The adaptive sampling, when the step remeshed.
+    pub sampling: Option<SamplingReport>,
+    /// CVT, repair and dual, when the step remeshed.
+    pub remesh: Option<RemeshReport>,
+    /// The local volume optimisation, when it ran.
+    pub volume_optimisation: Option<VolumeReport>,
     /// Wall time per phase.
     pub timings: PhaseTimings,
 }

@@ -1,4 +1,5 @@
-//! `FrontTracker`: owns the surface and runs the stages of a step in order.
+//! `FrontTracker`: owns the surface and runs the stages of a step in order: advect, sample,
+//! remesh (CVT, ball-property repair, dual), optimise local volumes, measure.
 
 use std::fmt;
 use std::time::Instant;
@@ -6,7 +7,11 @@ use std::time::Instant;
 use meniscus_fields::{AdvectionError, VelocityField, advect};
 use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
+use meniscus_volume::{VolumeError, optimise_volume};
 
+use crate::remesh::{RemeshError, remesh};
+use crate::report::StageVolumes;
+use crate::sampling::adaptive_samples;
 use crate::{PhaseTimings, StepReport, TrackerConfig};
 
 /// Why a tracker could not be built or a step could not be taken.
@@ -18,6 +23,13 @@ pub enum TrackerError {
     NonPositiveVolume {
         /// The signed volume found.
         volume: f64,
+    },
+    /// The configuration is out of range.
+    InvalidConfig {
+        /// The offending field.
+        field: &'static str,
+        /// What it must satisfy.
+        expected: &'static str,
     },
     /// The time step is not a finite positive number, or the time is not finite.
     InvalidTime {
@@ -41,31 +53,58 @@ pub enum TrackerError {
         /// The vertex whose advection failed.
         vertex: usize,
     },
+    /// The advected surface of step `step` could not be sampled (it is no longer a
+    /// manifold: the field folded it).
+    Sampling {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: MeshError,
+    },
+    /// Remeshing failed during step `step`.
+    Remesh {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: RemeshError,
+    },
+    /// The local volume optimisation failed during step `step`.
+    Volume {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: VolumeError,
+    },
+    /// The surface after step `step` broke an invariant (checked per
+    /// [`crate::config::InvariantChecks`]).
+    BrokenInvariant {
+        /// The step taken.
+        step: u64,
+        /// The violation.
+        error: MeshError,
+    },
 }
 
 impl fmt::Display for TrackerError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             TrackerError::InvalidSurface(e) => write!(f, "invalid initial surface: {e}"),
-            TrackerError::NonPositiveVolume { volume } => {
-                write!(
-                    f,
-                    "the initial surface encloses a non-positive volume ({volume:e}); is it inside out?"
-                )
-            }
+            TrackerError::NonPositiveVolume { volume } => write!(
+                f,
+                "the initial surface encloses a non-positive volume ({volume:e}); is it inside out?"
+            ),
+            TrackerError::InvalidConfig { field, expected } => write!(f, "configuration: {field} must be {expected}"),
             TrackerError::InvalidTime { t, dt } => {
-                write!(
-                    f,
-                    "invalid time {t} or time step {dt} (need finite t and finite dt > 0)"
-                )
+                write!(f, "invalid time {t} or time step {dt} (need finite t and finite dt > 0)")
             }
             TrackerError::Advection { step, message } => write!(f, "step {step}: {message}"),
             TrackerError::NonFiniteVelocity { step, vertex } => {
-                write!(
-                    f,
-                    "non-finite velocity at vertex {vertex} during step {step}"
-                )
+                write!(f, "non-finite velocity at vertex {vertex} during step {step}")
             }
+            TrackerError::Sampling { step, error } => write!(f, "step {step}: sampling the advected surface: {error}"),
+            TrackerError::Remesh { step, error } => write!(f, "step {step}: remeshing: {error}"),
+            TrackerError::Volume { step, error } => write!(f, "step {step}: volume optimisation: {error}"),
+            TrackerError::BrokenInvariant { step, error } => write!(f, "after step {step}: {error}"),
         }
     }
 }
@@ -79,28 +118,31 @@ pub struct FrontTracker {
     surface: TriMesh,
     config: TrackerConfig,
     initial_volume: f64,
+    reference_edge: f64,
     steps_taken: u64,
 }
 
 impl FrontTracker {
     /// A tracker for `surface`, which must be closed, oriented, manifold and enclose a
-    /// positive volume (outward-facing triangles).
+    /// positive volume (outward-facing triangles). The edge-length band of the remeshing is
+    /// fixed here, from `surface`'s mean edge length.
     pub fn new(surface: TriMesh, config: TrackerConfig) -> Result<Self, TrackerError> {
-        surface
-            .validate(Openness::Closed)
-            .map_err(TrackerError::InvalidSurface)?;
+        surface.validate(Openness::Closed).map_err(TrackerError::InvalidSurface)?;
         let initial_volume = surface.signed_volume();
         if initial_volume.is_nan() || initial_volume <= 0.0 {
-            return Err(TrackerError::NonPositiveVolume {
-                volume: initial_volume,
-            });
+            return Err(TrackerError::NonPositiveVolume { volume: initial_volume });
         }
-        Ok(Self {
-            surface,
-            config,
-            initial_volume,
-            steps_taken: 0,
-        })
+        if let Some(remeshing) = &config.remeshing {
+            let b = remeshing.edge_bounds;
+            if !(b.min_factor >= 0.0 && b.min_factor < b.max_factor && b.max_factor.is_finite()) {
+                return Err(TrackerError::InvalidConfig {
+                    field: "remeshing.edge_bounds",
+                    expected: "0 <= min_factor < max_factor, both finite",
+                });
+            }
+        }
+        let reference_edge = surface.mean_edge_length();
+        Ok(Self { surface, config, initial_volume, reference_edge, steps_taken: 0 })
     }
 
     /// The current surface.
@@ -118,67 +160,111 @@ impl FrontTracker {
         self.initial_volume
     }
 
+    /// The initial surface's mean edge length, the unit of the edge-length band.
+    pub fn reference_edge(&self) -> f64 {
+        self.reference_edge
+    }
+
     /// Number of steps taken so far.
     pub fn steps_taken(&self) -> u64 {
         self.steps_taken
     }
 
-    /// Moves the surface from time `t` to `t + dt` through `field`.
+    /// Moves the surface from time `t` to `t + dt` through `field`, then remeshes it (when
+    /// configured).
     ///
     /// On error the surface is left as it was before the call.
-    pub fn step(
-        &mut self,
-        field: &dyn VelocityField,
-        t: f64,
-        dt: f64,
-    ) -> Result<StepReport, TrackerError> {
+    pub fn step(&mut self, field: &dyn VelocityField, t: f64, dt: f64) -> Result<StepReport, TrackerError> {
         if !t.is_finite() || !dt.is_finite() || dt <= 0.0 {
             return Err(TrackerError::InvalidTime { t, dt });
         }
         let step = self.steps_taken + 1;
+        let mut timings = PhaseTimings::default();
         let volume_before = self.surface.signed_volume();
 
         let started = Instant::now();
         let mut positions = self.surface.positions().to_vec();
         advect(&mut positions, field, self.config.integrator, t, dt).map_err(|e| match e {
-            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity {
-                step,
-                vertex: index,
-            },
-            // Times were checked above and the slices have equal lengths by construction.
-            other => TrackerError::Advection {
-                step,
-                message: other.to_string(),
-            },
+            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity { step, vertex: index },
+            other => TrackerError::Advection { step, message: other.to_string() },
         })?;
-        self.surface.positions_mut().copy_from_slice(&positions);
-        let advect_time = started.elapsed().as_secs_f64();
+        let advected = TriMesh::new_unchecked(positions, self.surface.triangles().to_vec());
+        timings.advect = started.elapsed().as_secs_f64();
+        let volume_advected = advected.signed_volume();
+
+        let mut sampling = None;
+        let mut remesh_report = None;
+        let mut volume_report = None;
+        let mut volume_remeshed = volume_advected;
+        let next = match &self.config.remeshing {
+            None => advected,
+            Some(config) => {
+                let started = Instant::now();
+                let (min_len, max_len) = (
+                    config.edge_bounds.min_factor * self.reference_edge,
+                    config.edge_bounds.max_factor * self.reference_edge,
+                );
+                let (seeds, sampled) = adaptive_samples(&advected, min_len, max_len)
+                    .map_err(|error| TrackerError::Sampling { step, error })?;
+                sampling = Some(sampled);
+                timings.sampling = started.elapsed().as_secs_f64();
+
+                let remeshed = remesh(&advected, &seeds, &config.remesh)
+                    .map_err(|error| TrackerError::Remesh { step, error })?;
+                timings.prepare = remeshed.report.timings.prepare;
+                timings.cvt = remeshed.report.timings.cvt;
+                timings.conformation = remeshed.report.timings.conformation;
+                timings.dual = remeshed.report.timings.dual;
+                volume_remeshed = remeshed.mesh.signed_volume();
+                remesh_report = Some(remeshed.report);
+
+                match &config.volume {
+                    None => remeshed.mesh,
+                    Some(volume_config) => {
+                        let started = Instant::now();
+                        let (optimised, report) =
+                            optimise_volume(&remeshed.mesh, &advected, &remeshed.seeds, volume_config)
+                                .map_err(|error| TrackerError::Volume { step, error })?;
+                        timings.volume = started.elapsed().as_secs_f64();
+                        volume_report = Some(report);
+                        optimised
+                    }
+                }
+            }
+        };
 
         let started = Instant::now();
-        let volume = self.surface.signed_volume();
+        let check = self.config.remeshing.as_ref().is_some_and(|c| c.invariant_checks.enabled());
+        if check {
+            next.validate(Openness::Closed).map_err(|error| TrackerError::BrokenInvariant { step, error })?;
+        }
+        let volume = next.signed_volume();
+        let quality = QualityReport::of(&next);
+        let area = next.area();
+        timings.measure = started.elapsed().as_secs_f64();
+
         let report = StepReport {
             step,
             time: t + dt,
-            vertices: self.surface.vertex_count(),
-            triangles: self.surface.triangle_count(),
-            volume_before,
+            vertices: next.vertex_count(),
+            triangles: next.triangle_count(),
             volume,
             volume_change_pct: 100.0 * (volume - self.initial_volume) / self.initial_volume,
-            area: self.surface.area(),
-            quality: QualityReport::of(&self.surface),
-            timings: PhaseTimings {
-                advect: advect_time,
-                measure: 0.0,
+            volumes: StageVolumes {
+                before: volume_before,
+                advected: volume_advected,
+                remeshed: volume_remeshed,
+                after: volume,
             },
+            area,
+            quality,
+            sampling,
+            remesh: remesh_report,
+            volume_optimisation: volume_report,
+            timings,
         };
-        let measure = started.elapsed().as_secs_f64();
+        self.surface = next;
         self.steps_taken = step;
-        Ok(StepReport {
-            timings: PhaseTimings {
-                measure,
-                ..report.timings
-            },
-            ..report
-        })
+        Ok(report)
     }
 }
