@@ -114,7 +114,12 @@ pub(crate) struct Clipper<const D: usize> {
     extended_next: usize,
     /// Seeds already reached in the current triangle (doubles as the BFS queue).
     pub(crate) reached: Vec<u32>,
+    /// Membership of `reached` once it is long (pathological triangles crossing many cells).
+    reached_set: std::collections::HashSet<u32>,
 }
+
+/// Beyond this many cells in one triangle, membership goes through a hash set.
+const LINEAR_REACHED: usize = 32;
 
 /// Number of extended neighbour lists a worker keeps.
 const EXTENDED_CACHE: usize = 16;
@@ -144,6 +149,34 @@ impl<const D: usize> Clipper<D> {
             extended: Vec::new(),
             extended_next: 0,
             reached: Vec::with_capacity(16),
+            reached_set: std::collections::HashSet::new(),
+        }
+    }
+
+    /// Starts the propagation over a new triangle from seed `s`.
+    pub(crate) fn start_triangle(&mut self, s: u32) {
+        self.reached.clear();
+        self.reached_set.clear();
+        self.reached.push(s);
+    }
+
+    /// Whether seed `s` was reached in the current triangle.
+    #[inline]
+    pub(crate) fn has_reached(&self, s: u32) -> bool {
+        if self.reached.len() <= LINEAR_REACHED {
+            self.reached.contains(&s)
+        } else {
+            self.reached_set.contains(&s)
+        }
+    }
+
+    /// Marks seed `s` reached (queued for the current triangle).
+    pub(crate) fn reach(&mut self, s: u32) {
+        self.reached.push(s);
+        if self.reached.len() == LINEAR_REACHED + 1 {
+            self.reached_set.extend(self.reached.iter().copied());
+        } else if self.reached.len() > LINEAR_REACHED + 1 {
+            self.reached_set.insert(s);
         }
     }
 

@@ -93,19 +93,10 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
         CvtMoments::from_cells(&self.input, self.integrate(&CvtIntegrator))
     }
 
-    /// Like [`Self::cvt`] with a density per surface vertex (see [`DensityCvtIntegrator`]).
-    pub fn cvt_with_density(
-        &self,
-        density: &DensityCvtIntegrator<'_>,
-    ) -> Result<CvtMoments<D>, RvdError> {
-        if density.len() != self.surface.points().len() {
-            return Err(RvdError::LengthMismatch {
-                what: "density",
-                expected: self.surface.points().len(),
-                found: density.len(),
-            });
-        }
-        Ok(CvtMoments::from_cells(&self.input, self.integrate(density)))
+    /// Like [`Self::cvt`] with a density per surface vertex (see [`DensityCvtIntegrator`],
+    /// built for this diagram's surface).
+    pub fn cvt_with_density(&self, density: &DensityCvtIntegrator<'_>) -> CvtMoments<D> {
+        CvtMoments::from_cells(&self.input, self.integrate(density))
     }
 
     /// Calls `visit` on every piece, sequentially, triangle by triangle in triangle order
@@ -153,8 +144,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                 }
             };
             start = Some(s0);
-            clipper.reached.clear();
-            clipper.reached.push(s0);
+            clipper.start_triangle(s0);
             let mut k = 0;
             while k < clipper.reached.len() {
                 let i = clipper.reached[k];
@@ -178,8 +168,8 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                 }
                 for v in 0..clipper.poly.len() {
                     let code = clipper.lines[clipper.poly[v].lout as usize].code;
-                    if !is_edge(code) && !clipper.reached.contains(&code) {
-                        clipper.reached.push(code);
+                    if !is_edge(code) && !clipper.has_reached(code) {
+                        clipper.reach(code);
                     }
                 }
             }

@@ -199,22 +199,31 @@ impl<const D: usize> PolygonIntegrator<D> for CvtIntegrator {
 /// Like [`CvtIntegrator`] with a density `ρ` given per surface vertex and interpolated
 /// linearly over each triangle (for curvature-adaptive sizing). Integrated exactly: the
 /// integrands are polynomials of degree at most 3 on each fan sub-triangle.
+/// Built for one surface (the length is checked there); use it with diagrams on that surface.
 #[derive(Clone, Copy, Debug)]
 pub struct DensityCvtIntegrator<'a> {
     density: &'a [f64],
 }
 
 impl<'a> DensityCvtIntegrator<'a> {
-    /// A density per surface vertex; fails if one is negative or not finite.
-    pub fn try_new(density: &'a [f64]) -> Result<Self, RvdError> {
+    /// A density per vertex of `surface`; fails if the length differs
+    /// ([`RvdError::LengthMismatch`]) or a value is negative or not finite
+    /// ([`RvdError::BadDensity`]).
+    pub fn try_new<const D: usize>(
+        surface: &crate::Surface<D>,
+        density: &'a [f64],
+    ) -> Result<Self, RvdError> {
+        if density.len() != surface.points().len() {
+            return Err(RvdError::LengthMismatch {
+                what: "density",
+                expected: surface.points().len(),
+                found: density.len(),
+            });
+        }
         if let Some(vertex) = density.iter().position(|r| !(r.is_finite() && *r >= 0.0)) {
             return Err(RvdError::BadDensity { vertex });
         }
         Ok(Self { density })
-    }
-
-    pub(crate) fn len(&self) -> usize {
-        self.density.len()
     }
 }
 

@@ -157,6 +157,23 @@ fn invalid_seeds_are_typed_errors() {
             vertex: 1
         })
     );
+    let short = [1.0; 3];
+    assert!(matches!(
+        meniscus_rvd::DensityCvtIntegrator::try_new(&surface, &short),
+        Err(RvdError::LengthMismatch { .. })
+    ));
+    let mut negative = vec![1.0; mesh.vertex_count()];
+    negative[4] = -1.0;
+    assert_eq!(
+        meniscus_rvd::DensityCvtIntegrator::try_new(&surface, &negative).err(),
+        Some(RvdError::BadDensity { vertex: 4 })
+    );
+    // A vertex with a NaN coordinate is refused by name.
+    let bad_surface = Surface::<3>::try_new(
+        vec![[0.0; 3], [f64::NAN, 0.0, 0.0], [0.0; 3]],
+        vec![[0, 1, 2]],
+    );
+    assert_eq!(bad_surface.err(), Some(RvdError::BadVertex { vertex: 1 }));
     let config = RvdConfig {
         neighbours: 0,
         ..RvdConfig::default()
@@ -165,4 +182,35 @@ fn invalid_seeds_are_typed_errors() {
         RestrictedVoronoi::new(&surface, &[[0.0; 3]], &config),
         Err(RvdError::BadConfig { .. })
     ));
+}
+
+#[test]
+fn many_cells_in_one_triangle() {
+    // One big triangle crossed by hundreds of cells (the propagation's reached set grows
+    // large) and a fan of seeds around one seed (a polygon with many vertices).
+    let mesh = TriMesh::new_unchecked(
+        vec![
+            DVec3::new(-10.0, -10.0, 0.0),
+            DVec3::new(10.0, -10.0, 0.0),
+            DVec3::new(0.0, 10.0, 0.0),
+        ],
+        vec![[0, 1, 2]],
+    );
+    let mut seeds: Vec<Point<3>> = Vec::new();
+    for i in 0..20 {
+        for j in 0..20 {
+            seeds.push([
+                -5.0 + 0.5 * i as f64 + 0.01 * j as f64,
+                -5.0 + 0.5 * j as f64,
+                0.1,
+            ]);
+        }
+    }
+    check("grid in one triangle", &mesh, &seeds);
+    let mut fan: Vec<Point<3>> = vec![[0.0, 0.0, 0.0]];
+    for k in 0..100 {
+        let a = k as f64 * std::f64::consts::TAU / 100.0;
+        fan.push([a.cos(), a.sin(), 0.0]);
+    }
+    check("fan around one seed", &mesh, &fan);
 }

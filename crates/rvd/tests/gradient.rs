@@ -17,9 +17,7 @@ fn energy<const D: usize>(
     let rvd = RestrictedVoronoi::new(surface, seeds, &RvdConfig::default()).unwrap();
     let cvt = match density {
         None => rvd.cvt(),
-        Some(rho) => rvd
-            .cvt_with_density(&DensityCvtIntegrator::try_new(rho).unwrap())
-            .unwrap(),
+        Some(rho) => rvd.cvt_with_density(&DensityCvtIntegrator::try_new(surface, rho).unwrap()),
     };
     (cvt.energy, cvt.gradient)
 }

@@ -83,7 +83,73 @@ fn check<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>], c
         }
     }
     assert_eq!(adjacency, adjacency_ref, "{name}: cell adjacency");
+
+    // Cell components: the oracle's pieces of a seed glued along shared mesh edges and
+    // corners, compared by count and area with the kernel's.
+    let triangles = surface.triangles();
+    let mut parent: Vec<usize> = (0..pieces.len()).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut links: Vec<((usize, u32, u32), usize)> = Vec::new();
+    for (k, p) in pieces.iter().enumerate() {
+        let tri = triangles[p.triangle];
+        for &(lin, lout) in &p.lines {
+            if let Line::Edge(e) = lout {
+                let (a, b) = (tri[e], tri[(e + 1) % 3]);
+                links.push(((p.seed, a.min(b), a.max(b)), k));
+            }
+            if let (Line::Edge(a), Line::Edge(b)) = (lin, lout) {
+                // Corner between edges a (arriving) and b (leaving) is corner b.
+                let _ = a;
+                links.push(((p.seed, tri[b], u32::MAX), k));
+            }
+        }
+    }
+    links.sort();
+    for w in links.windows(2) {
+        if w[0].0 == w[1].0 {
+            let (a, b) = (find(&mut parent, w[0].1), find(&mut parent, w[1].1));
+            parent[a.max(b)] = a.min(b);
+        }
+    }
+    let mut comp_area: std::collections::BTreeMap<usize, (usize, f64)> = Default::default();
+    for (k, p) in pieces.iter().enumerate() {
+        let r = find(&mut parent, k);
+        let area: f64 = (1..p.points.len() - 1)
+            .map(|v| tri_area(&p.points[0], &p.points[v], &p.points[v + 1]))
+            .sum();
+        let e = comp_area.entry(r).or_insert((p.seed, 0.0));
+        e.1 += area;
+    }
+    let comb = rvd.diagram().combinatorics();
+    for s in 0..seeds.len() {
+        let mut want: Vec<f64> = comp_area
+            .values()
+            .filter(|c| c.0 == s)
+            .map(|c| c.1)
+            .collect();
+        let mut got: Vec<f64> = comb.components_of(s).iter().map(|c| c.area).collect();
+        want.sort_by(f64::total_cmp);
+        got.sort_by(f64::total_cmp);
+        assert_eq!(got.len(), want.len(), "{name}: seed {s} component count");
+        for (g, w) in got.iter().zip(&want) {
+            assert!(
+                (g - w).abs() <= 1e-10 * w.max(area * 1e-6),
+                "{name}: seed {s} component area {g} vs {w}"
+            );
+        }
+    }
+    let mut duals: BTreeSet<(usize, [usize; 3])> = BTreeSet::new();
+    for d in &comb.dual_triangles {
+        duals.insert((d.triangle as usize, d.seeds.map(|x| x as usize)));
+    }
     assert_eq!(triples, triples_ref, "{name}: triple points");
+    assert_eq!(duals, triples_ref, "{name}: dual triangles");
     assert!(
         !triples.is_empty() || seeds.len() < 3,
         "{name}: no triple point found"
