@@ -53,9 +53,11 @@ pub struct VolumeConfig {
     /// more when the step is halved). 0 measures without moving. Default 4.
     pub max_iterations: u32,
     /// Stop once the RMS of the local volumes is at most this fraction of its initial value;
-    /// in `[0, 1)`. Default `1e-3`.
+    /// in `[0, 1)`. Default `1e-4`.
     pub relative_tolerance: f64,
-    /// `μ`, the weight of the smoothness term (dimensionless, `≥ 0`). Default `1e-2`.
+    /// `μ`, the weight of the smoothness term (dimensionless, `≥ 0`). The minimiser is a
+    /// compromise: its RMS local volume is roughly `μ` times the initial one (at `μ = 0` the
+    /// local volumes are driven to zero). Default `1e-4`.
     pub smoothing: f64,
     /// Largest change of a vertex offset in one iteration, as a fraction of the vertex's mean
     /// edge length; in `(0, 1]`. Default `0.05`.
@@ -65,6 +67,9 @@ pub struct VolumeConfig {
     pub max_offset: f64,
     /// Step halvings tried when a full step does not decrease the objective. Default 4.
     pub max_halvings: u32,
+    /// Stop once a Gauss–Newton step would lower the objective (its quadratic model) by less
+    /// than this fraction; in `[0, 1)`. Default `1e-4`.
+    pub min_relative_decrease: f64,
     /// Conjugate-gradient iterations per Gauss–Newton step at most (`≥ 1`). Default 200.
     pub linear_max_iterations: u32,
     /// Relative residual at which conjugate gradients stop; in `(0, 1)`. Default `1e-8`.
@@ -79,11 +84,12 @@ impl Default for VolumeConfig {
     fn default() -> Self {
         Self {
             max_iterations: 4,
-            relative_tolerance: 1e-3,
-            smoothing: 1e-2,
+            relative_tolerance: 1e-4,
+            smoothing: 1e-4,
             max_step: 0.05,
             max_offset: 0.25,
             max_halvings: 4,
+            min_relative_decrease: 1e-4,
             linear_max_iterations: 200,
             linear_tolerance: 1e-8,
             target_volume: None,
@@ -97,6 +103,9 @@ impl VolumeConfig {
         let bad = |field, expected| Err(VolumeError::BadConfig { field, expected });
         if !(0.0..1.0).contains(&self.relative_tolerance) {
             return bad("relative_tolerance", "in [0, 1)");
+        }
+        if !(0.0..1.0).contains(&self.min_relative_decrease) {
+            return bad("min_relative_decrease", "in [0, 1)");
         }
         if !(self.smoothing >= 0.0 && self.smoothing.is_finite()) {
             return bad("smoothing", "finite and >= 0");
@@ -129,6 +138,9 @@ pub enum StopReason {
     Converged,
     /// [`VolumeConfig::max_iterations`] iterations were made.
     IterationLimit,
+    /// The Gauss–Newton step would lower the objective by less than
+    /// [`VolumeConfig::min_relative_decrease`]: the minimum of the objective is reached.
+    Stationary,
     /// No step along the Gauss–Newton direction decreased the objective.
     Stalled,
 }
@@ -284,6 +296,19 @@ pub fn optimise_volume(
             .fold(0.0, f64::max);
         if ratio > 1.0 {
             step.iter_mut().for_each(|s| *s /= ratio);
+        }
+        let predicted = predicted_decrease(
+            jacobian,
+            &ev.volumes.volumes,
+            &d,
+            &step,
+            &geometry,
+            mu,
+            objective,
+        );
+        if predicted <= config.min_relative_decrease * objective {
+            stop = StopReason::Stationary;
+            break;
         }
         let mut t = 1.0;
         let mut accepted = false;
@@ -463,6 +488,28 @@ impl Geometry {
             y[b as usize] -= g;
         }
     }
+}
+
+/// `E(d) − m(Δ)`, the decrease of the objective the Gauss–Newton model
+/// `m(Δ) = |V + JΔ|² + μ (d + Δ)ᵀ L (d + Δ)` predicts for the step `Δ`.
+fn predicted_decrease(
+    jacobian: &SparseRows,
+    volumes: &[f64],
+    d: &[f64],
+    step: &[f64],
+    geometry: &Geometry,
+    mu: f64,
+    objective: f64,
+) -> f64 {
+    let mut change = vec![0.0; volumes.len()];
+    jacobian.multiply(step, &mut change);
+    let residual: f64 = volumes
+        .iter()
+        .zip(&change)
+        .map(|(v, c)| (v + c) * (v + c))
+        .sum();
+    let moved: Vec<f64> = d.iter().zip(step).map(|(a, b)| a + b).collect();
+    objective - (residual + mu * geometry.energy(&moved))
 }
 
 /// Solves `(JᵀJ + μL) Δ = −(JᵀV + μ L d)` over the moving vertices by Jacobi-preconditioned

@@ -83,3 +83,59 @@ pub fn max_circumradius(mesh: &TriMesh) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+/// The closest point of triangle `abc` to `p` (Ericson, Real-Time Collision Detection 5.1.5).
+pub fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+/// The largest distance from a vertex of `mesh` to the surface `to` (brute force).
+pub fn max_distance_to(mesh: &TriMesh, to: &TriMesh) -> f64 {
+    mesh.positions()
+        .iter()
+        .map(|&p| {
+            (0..to.triangle_count())
+                .map(|t| {
+                    let [a, b, c] = to.triangle_corners(t);
+                    p.distance(closest_on_triangle(p, a, b, c))
+                })
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// How far a mesh inscribed in a surface of smallest curvature radius `radius` can be from
+/// it: a flat triangle of circumradius `ρ` bulges by at most `ρ² / (2 radius)` (to first
+/// order) from the sphere of that radius through its corners.
+pub fn inscribed_gap(mesh: &TriMesh, radius: f64) -> f64 {
+    let rho = max_circumradius(mesh);
+    rho * rho / (2.0 * radius)
+}

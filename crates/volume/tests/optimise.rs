@@ -1,0 +1,362 @@
+//! The minimisation of `Σ V_i²`: large reductions of the local and global volume errors of
+//! remeshed surfaces, with the triangle quality kept and the vertices kept near `S_adv`; the
+//! global constraint; the configuration's limits; the report.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use meniscus_mesh::generators::icosphere;
+use meniscus_mesh::{QualityReport, TriMesh};
+use meniscus_volume::{StopReason, VolumeConfig, VolumeError, local_volumes, optimise_volume};
+
+struct Case {
+    name: &'static str,
+    s_new: TriMesh,
+    s_adv: TriMesh,
+    seeds: Vec<DVec3>,
+    /// Smallest factor by which `|V(S_new) − V(S_adv)|` must shrink.
+    volume_factor: f64,
+    /// Smallest factor by which `Σ V_i²` must shrink.
+    squares_factor: f64,
+    /// Largest distance allowed from a moved vertex to `S_adv`.
+    max_distance: f64,
+}
+
+/// Largest drop of the minimum angle (degrees), and of the mean radius ratio. The offsets
+/// are what the geometry asks (on the torus, up to 1.4 % of the edge length where the tube
+/// bends most), not what the smoothing allows: they change angles by about a tenth of a
+/// degree whatever `μ`.
+const MAX_ANGLE_DROP: f64 = 0.25;
+const MAX_RADIUS_RATIO_DROP: f64 = 1e-3;
+
+fn check(case: &Case) {
+    let config = VolumeConfig::default();
+    let (mesh, report) = optimise_volume(&case.s_new, &case.s_adv, &case.seeds, &config).unwrap();
+    let name = case.name;
+    assert_eq!(mesh.triangles(), case.s_new.triangles(), "{name}");
+    // The report agrees with independent measurements.
+    let before = local_volumes(&case.s_new, &case.s_adv, &case.seeds).unwrap();
+    let after = local_volumes(&mesh, &case.s_adv, &case.seeds).unwrap();
+    // (Up to the rounding of the cone sums, about another origin here.)
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * before.rms();
+    assert!(close(report.before.rms, before.rms()), "{name}");
+    assert!(close(report.after.rms, after.rms()), "{name}");
+    assert_eq!(
+        report.after.volume_difference,
+        after.volume_difference(),
+        "{name}"
+    );
+    assert_eq!(
+        report.before.volume_difference,
+        before.volume_difference(),
+        "{name}"
+    );
+    assert!(
+        report.iterations >= 1 && report.evaluations > report.iterations,
+        "{name}: {report:?}"
+    );
+    // Large reductions.
+    let volume_factor = before.volume_difference().abs() / after.volume_difference().abs();
+    let squares_factor = before.sum_of_squares() / after.sum_of_squares();
+    assert!(
+        volume_factor >= case.volume_factor,
+        "{name}: |ΔV| reduced {volume_factor:.3e}× only ({report:?})"
+    );
+    assert!(
+        squares_factor >= case.squares_factor,
+        "{name}: Σ V_i² reduced {squares_factor:.3e}× only ({report:?})"
+    );
+    // Quality kept.
+    let (q0, q1) = (QualityReport::of(&case.s_new), QualityReport::of(&mesh));
+    assert!(
+        q1.min_angle_deg >= q0.min_angle_deg - MAX_ANGLE_DROP,
+        "{name}: min angle {} → {}",
+        q0.min_angle_deg,
+        q1.min_angle_deg
+    );
+    assert!(
+        q1.mean_radius_ratio >= q0.mean_radius_ratio - MAX_RADIUS_RATIO_DROP,
+        "{name}: mean radius ratio {} → {}",
+        q0.mean_radius_ratio,
+        q1.mean_radius_ratio
+    );
+    // Vertices stay near S_adv, and moved along their normals only.
+    let distance = max_distance_to(&mesh, &case.s_adv);
+    assert!(
+        distance <= case.max_distance,
+        "{name}: a vertex is {distance:e} from S_adv (bound {:e})",
+        case.max_distance
+    );
+    let normals = case.s_new.vertex_normals();
+    for (k, (p, q)) in case
+        .s_new
+        .positions()
+        .iter()
+        .zip(mesh.positions())
+        .enumerate()
+    {
+        let step = *q - *p;
+        assert!(
+            (step - step.dot(normals[k]) * normals[k]).length() <= 1e-15 * p.length().max(1.0),
+            "{name}: vertex {k} moved off its normal"
+        );
+    }
+    assert!(report.max_relative_offset <= config.max_offset, "{name}");
+}
+
+#[test]
+fn minimisation_removes_the_remeshing_volume_error() {
+    let fine = sphere(1.0, 24);
+    let coarse = sphere(1.0, 6);
+    let enright_adv = icosphere(DVec3::splat(0.35), 0.15, 32);
+    let enright_new = icosphere(DVec3::splat(0.35), 0.15, 8);
+    let torus_adv = ring_torus(0.06);
+    let torus_new = ring_torus(0.1);
+    let cases = [
+        // A coarse icosphere whose vertices are vertices of a fine one.
+        Case {
+            name: "icosphere 6 on icosphere 24",
+            seeds: coarse.positions().to_vec(),
+            max_distance: inscribed_gap(&coarse, 1.0),
+            s_new: coarse.clone(),
+            s_adv: fine,
+            volume_factor: 1e4,
+            squares_factor: 1e8,
+        },
+        Case {
+            name: "Enright-size sphere, icosphere 8 on icosphere 32",
+            seeds: enright_new.positions().to_vec(),
+            max_distance: inscribed_gap(&enright_new, 0.15),
+            s_new: enright_new.clone(),
+            s_adv: enright_adv,
+            volume_factor: 1e4,
+            squares_factor: 1e8,
+        },
+        // Both inscribed in the same torus; the smallest curvature radius is the tube's.
+        Case {
+            name: "coarse torus against a fine one",
+            seeds: torus_new.positions().to_vec(),
+            max_distance: inscribed_gap(&torus_new, 0.35) + inscribed_gap(&torus_adv, 0.35),
+            s_new: torus_new.clone(),
+            s_adv: torus_adv,
+            volume_factor: 1e4,
+            squares_factor: 1e8,
+        },
+    ];
+    for case in &cases {
+        check(case);
+    }
+}
+
+#[test]
+fn global_constraint_reaches_its_target_and_is_reported_apart() {
+    let s_adv = sphere(1.0, 16);
+    let s_new = sphere(1.0, 4);
+    let seeds = s_new.positions().to_vec();
+    let local_only = optimise_volume(&s_new, &s_adv, &seeds, &VolumeConfig::default()).unwrap();
+    assert!(local_only.1.global.is_none());
+    let target = 1.002 * s_adv.signed_volume();
+    let config = VolumeConfig {
+        target_volume: Some(target),
+        ..VolumeConfig::default()
+    };
+    let (mesh, report) = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
+    let global = report.global.as_ref().expect("global step reported");
+    assert!((mesh.signed_volume() - target).abs() <= 1e-12 * target);
+    assert_eq!(global.volume_after, mesh.signed_volume());
+    assert_eq!(global.target_volume, target);
+    // The local part is the same as without the constraint.
+    assert_eq!(report.after, local_only.1.after);
+    assert_eq!(global.volume_before, local_only.0.signed_volume());
+    // To first order the offset is the volume to add over dV/dc = Σ_k n_k · ∂V/∂x_k.
+    let normals = s_new.vertex_normals();
+    let p = local_only.0.positions();
+    let mut slope = 0.0;
+    for &[a, b, c] in s_new.triangles() {
+        let (a, b, c) = (a as usize, b as usize, c as usize);
+        slope += (normals[a].dot(p[b].cross(p[c]))
+            + normals[b].dot(p[c].cross(p[a]))
+            + normals[c].dot(p[a].cross(p[b])))
+            / 6.0;
+    }
+    let first_order = (target - global.volume_before) / slope;
+    assert!(
+        (global.offset - first_order).abs() <= 1e-3 * first_order.abs(),
+        "offset {} vs {first_order}",
+        global.offset
+    );
+    // Every vertex moved by that offset along its normal beyond the local result.
+    for ((p, q), n) in local_only
+        .0
+        .positions()
+        .iter()
+        .zip(mesh.positions())
+        .zip(&normals)
+    {
+        assert!((*q - *p - global.offset * *n).length() <= 1e-15);
+    }
+    // The local figures after the offset are those of the final mesh.
+    let after = local_volumes(&mesh, &s_adv, &seeds).unwrap();
+    assert!(
+        (global.after.sum_of_squares - after.sum_of_squares()).abs()
+            <= 1e-9 * after.sum_of_squares()
+    );
+}
+
+#[test]
+fn configuration_limits_hold() {
+    let s_adv = sphere(1.0, 12);
+    let s_new = sphere(1.0, 3);
+    let seeds = s_new.positions().to_vec();
+    // No iteration: nothing moves, and the report says so.
+    let config = VolumeConfig {
+        max_iterations: 0,
+        ..VolumeConfig::default()
+    };
+    let (mesh, report) = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
+    assert_eq!(mesh, s_new);
+    assert_eq!(report.before, report.after);
+    assert_eq!((report.iterations, report.evaluations), (0, 1));
+    assert_eq!(report.stop, StopReason::IterationLimit);
+    // Small steps: each iteration moves a vertex by at most max_step of its edge length.
+    let config = VolumeConfig {
+        max_iterations: 2,
+        max_step: 1e-4,
+        relative_tolerance: 0.0,
+        ..VolumeConfig::default()
+    };
+    let (_, report) = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
+    assert_eq!(report.iterations, 2);
+    assert!(report.max_relative_offset <= 2.0 * 1e-4 * (1.0 + 1e-12));
+    assert!(report.after.sum_of_squares < report.before.sum_of_squares);
+    // A tight offset cap binds.
+    let config = VolumeConfig {
+        max_offset: 1e-4,
+        ..VolumeConfig::default()
+    };
+    let (_, report) = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
+    assert!(report.max_relative_offset <= 1e-4 * (1.0 + 1e-12));
+    // Strong smoothing gives a smoother offset field than none.
+    let roughness = |smoothing: f64| {
+        let config = VolumeConfig {
+            smoothing,
+            ..VolumeConfig::default()
+        };
+        let (mesh, _) = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
+        let d: Vec<f64> = mesh
+            .positions()
+            .iter()
+            .zip(s_new.positions())
+            .map(|(q, p)| q.distance(CENTRE) - p.distance(CENTRE))
+            .collect();
+        let mut sum = 0.0;
+        for &[a, b, c] in s_new.triangles() {
+            for (u, v) in [(a, b), (b, c), (c, a)] {
+                sum += (d[u as usize] - d[v as usize]).powi(2);
+            }
+        }
+        sum
+    };
+    assert!(roughness(100.0) < 0.5 * roughness(0.0));
+}
+
+#[test]
+fn configuration_reads_and_validates() {
+    let config: VolumeConfig =
+        ron::from_str("(max_iterations: 7, target_volume: Some(2.5))").unwrap();
+    assert_eq!(config.max_iterations, 7);
+    assert_eq!(config.target_volume, Some(2.5));
+    assert_eq!(config.smoothing, VolumeConfig::default().smoothing);
+    assert!(ron::from_str::<VolumeConfig>("(max_iteration: 7)").is_err());
+    let text = ron::to_string(&VolumeConfig::default()).unwrap();
+    assert_eq!(
+        ron::from_str::<VolumeConfig>(&text).unwrap(),
+        VolumeConfig::default()
+    );
+    let bad: [(&str, VolumeConfig); 8] = [
+        (
+            "relative_tolerance",
+            VolumeConfig {
+                relative_tolerance: 1.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "smoothing",
+            VolumeConfig {
+                smoothing: -1.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "smoothing",
+            VolumeConfig {
+                smoothing: f64::INFINITY,
+                ..Default::default()
+            },
+        ),
+        (
+            "max_step",
+            VolumeConfig {
+                max_step: 0.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "max_offset",
+            VolumeConfig {
+                max_offset: 2.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "linear_max_iterations",
+            VolumeConfig {
+                linear_max_iterations: 0,
+                ..Default::default()
+            },
+        ),
+        (
+            "linear_tolerance",
+            VolumeConfig {
+                linear_tolerance: f64::NAN,
+                ..Default::default()
+            },
+        ),
+        (
+            "target_volume",
+            VolumeConfig {
+                target_volume: Some(-1.0),
+                ..Default::default()
+            },
+        ),
+    ];
+    let s = sphere(1.0, 2);
+    for (field, config) in &bad {
+        match optimise_volume(&s, &s, s.positions(), config) {
+            Err(VolumeError::BadConfig { field: f, .. }) => assert_eq!(f, *field),
+            other => panic!("{field}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn report_serialises() {
+    let s_adv = sphere(1.0, 8);
+    let s_new = sphere(1.0, 2);
+    let (_, report) =
+        optimise_volume(&s_new, &s_adv, s_new.positions(), &VolumeConfig::default()).unwrap();
+    let json = serde_json::to_value(&report).unwrap();
+    for key in ["before", "after", "iterations", "stop", "seconds", "global"] {
+        assert!(json.get(key).is_some(), "{key} missing");
+    }
+    assert_eq!(
+        json["after"]["sum_of_squares"].as_f64(),
+        Some(report.after.sum_of_squares)
+    );
+    assert_eq!(
+        json["stop"],
+        serde_json::json!(format!("{:?}", report.stop))
+    );
+}
