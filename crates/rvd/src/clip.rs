@@ -211,19 +211,20 @@ impl<const D: usize> Clipper<D> {
         self.ys.clear();
         // Corner m: the edge arriving from corner m−1 lies on λ_{m+1} = 0, the edge leaving
         // to corner m+1 on λ_{m+2} = 0 (counter-clockwise).
-        for m in 0..3 {
+        let corner = |m: usize| {
             let mut lam = [0.0; 3];
             lam[m] = 1.0;
-            self.poly.push(Vert {
+            Vert {
                 lam,
                 err: 0.0,
                 r2: gi[m],
                 q: gi[m],
                 lin: ((m + 1) % 3) as u32,
                 lout: ((m + 2) % 3) as u32,
-            });
-            self.ys.push(self.offsets[m]);
-        }
+            }
+        };
+        self.poly.extend_from_slice(&[corner(0), corner(1), corner(2)]);
+        self.ys.extend_from_slice(&self.offsets);
         let r_t2 = max3(gi[0], gi[1], gi[2]);
         let mut bounds = self.bounds(r_t2);
         let mut pos = 0usize;
@@ -312,7 +313,7 @@ impl<const D: usize> Clipper<D> {
             stop: 4.0 * r2 * (1.0 + 3.0 * SECURITY_SLACK)
                 + SECURITY_SLACK * q
                 + 4.0 * (1.0 + 1.0 / SECURITY_SLACK) * delta2,
-            slack: FILTER_SLACK * q + delta2 / FILTER_SLACK,
+            slack: FILTER_SLACK * q + delta2 * (1.0 / FILTER_SLACK),
         }
     }
 

@@ -22,8 +22,25 @@
 //! shared edges and vertices are decided identically by the triangles and cells that share
 //! them, and symbolic labels (not float comparisons) identify vertices.
 //!
+//! **Culling.** Per piece, the triangle is clipped by the bisectors of the seed's neighbours
+//! nearest first, until the security radius (no seed farther than twice the distance from
+//! the seed to the polygon's farthest vertex can cut); a half-plane filter skips neighbours
+//! whose bisector clearly misses the polygon. Lists hold [`RvdConfig::neighbours`] seeds and
+//! are extended by a range query when a piece needs more. Every slack in these tests is
+//! relative to the squared distances involved and covers the rounding of the model, so
+//! culling never changes the result.
+//!
 //! **Determinism.** Results are the same bits for any number of threads: per-seed sums are
 //! accumulated per fixed block of triangles and merged in block order.
+//!
+//! **For the other stages.** An optimiser (Lloyd, L-BFGS) builds the [`Surface`] once per
+//! optimisation, then per iteration `RestrictedVoronoi::new(&surface, &seeds, &config)?.cvt()`
+//! for mass, centroids, energy and gradient together (or `.cvt_with_density(..)`); its own
+//! objective implements [`PolygonIntegrator`]. The conformation checks and the dual surface
+//! read [`Diagram::combinatorics`] (a cell is a disc when it has one component with Euler
+//! characteristic 1 and one boundary loop; two cells should share at most one open arc;
+//! [`DualTriangle`]s are oriented like the surface). The volume stage reads a [`Diagram`]'s
+//! per-seed pieces ([`Diagram::pieces_of_seed`]) with their labelled vertices.
 
 // Fixed-size coordinate arrays are indexed by dimension throughout: index loops read best.
 #![allow(clippy::needless_range_loop)]
