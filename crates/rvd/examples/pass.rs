@@ -47,6 +47,9 @@ fn main() {
     {
         config.neighbours = k;
     }
+    if let Some(b) = std::env::var("LEAF").ok().and_then(|k| k.parse().ok()) {
+        config.seeds_per_leaf = b;
+    }
     let mut times = Vec::new();
     pool.install(|| {
         for _ in 0..reps {

@@ -223,7 +223,8 @@ impl<const D: usize> Clipper<D> {
                 lout: ((m + 2) % 3) as u32,
             }
         };
-        self.poly.extend_from_slice(&[corner(0), corner(1), corner(2)]);
+        self.poly
+            .extend_from_slice(&[corner(0), corner(1), corner(2)]);
         self.ys.extend_from_slice(&self.offsets);
         let r_t2 = max3(gi[0], gi[1], gi[2]);
         let mut bounds = self.bounds(r_t2);

@@ -136,6 +136,7 @@ impl<const D: usize> SeedIndex<D> {
     /// nearest among these candidates. The selection is exact whenever the `k`-th distance is
     /// at most `r` (any other seed is farther than `r`); otherwise that member falls back to a
     /// full k-nearest query. `r` is carried from bucket to bucket.
+    #[inline(never)]
     fn build_lists(&self) -> Vec<u32> {
         let n = self.points.len();
         let k = self.k;
@@ -190,53 +191,61 @@ impl<const D: usize> SeedIndex<D> {
                     );
                     let mut widest = 0.0f64;
                     let r2 = r * r;
-                    // Candidate coordinates, coordinate-major (the distance loop vectorises).
-                    let m = scratch.candidates.len();
-                    scratch.coords.clear();
-                    for a in 0..D {
-                        scratch.coords.extend(
-                            scratch
-                                .candidates
-                                .iter()
-                                .map(|&j| self.points[j as usize][a]),
-                        );
-                    }
-                    scratch.dist.clear();
-                    scratch.dist.resize(m, 0.0);
+                    // Candidates sorted by distance to the bucket's centre: a member at
+                    // distance ρ from the centre is at least `dc − ρ` from a candidate at
+                    // distance `dc`, so its scan stops as soon as that bound exceeds its
+                    // current k-th distance.
+                    let centre: [f64; 3] = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]));
+                    scratch.sorted.clear();
+                    scratch.sorted.extend(scratch.candidates.iter().map(|&j| {
+                        let q = &self.points[j as usize];
+                        let dc = (0..3)
+                            .map(|a| (q[a] - centre[a]).powi(2))
+                            .sum::<f64>()
+                            .sqrt();
+                        (dc, j)
+                    }));
+                    scratch.sorted.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
                     for i in b0..b1 {
                         let p = &self.points[i];
-                        let dist = &mut scratch.dist;
-                        dist.fill(0.0);
-                        for a in 0..D {
-                            let pa = p[a];
-                            for (d, &x) in dist.iter_mut().zip(&scratch.coords[a * m..(a + 1) * m])
-                            {
-                                let t = x - pa;
-                                *d += t * t;
-                            }
-                        }
-                        // The k nearest candidates within r: the k-th smallest distance by
-                        // selection on the bare distances, then the few at most that far
-                        // sorted by (distance, input index).
+                        let rho = (0..3)
+                            .map(|a| (p[a] - centre[a]).powi(2))
+                            .sum::<f64>()
+                            .sqrt();
                         let near = &mut scratch.near;
                         near.clear();
-                        let within = &mut scratch.within;
-                        within.clear();
-                        for (&j, &d) in scratch.candidates.iter().zip(dist.iter()) {
-                            if d <= r2 && j as usize != i {
-                                within.push(d);
+                        let mut worst = r2;
+                        for &(dc, j) in &scratch.sorted {
+                            let gap = dc - rho;
+                            if gap > 0.0 && gap * gap > worst * (1.0 + 1e-9) {
+                                break;
                             }
-                        }
-                        if within.len() >= k {
-                            let (_, &mut kth, _) =
-                                within.select_nth_unstable_by(k - 1, f64::total_cmp);
-                            for (&j, &d) in scratch.candidates.iter().zip(dist.iter()) {
-                                if d <= kth && j as usize != i {
-                                    near.push((d, self.original[j as usize], j));
+                            if j as usize == i {
+                                continue;
+                            }
+                            let d = squared_distance(p, &self.points[j as usize]);
+                            if d > worst {
+                                continue;
+                            }
+                            let o = self.original[j as usize];
+                            if near.len() == k {
+                                let last = near[k - 1];
+                                if (d, o) >= (last.0, last.1) {
+                                    continue;
                                 }
+                                near.pop();
                             }
-                            near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                            near.truncate(k);
+                            // Insertion by hand: arrivals are nearly sorted.
+                            let mut at = near.len();
+                            near.push((d, o, j));
+                            while at > 0 && (near[at - 1].0, near[at - 1].1) > (d, o) {
+                                near[at] = near[at - 1];
+                                at -= 1;
+                            }
+                            near[at] = (d, o, j);
+                            if near.len() == k {
+                                worst = near[k - 1].0;
+                            }
                         }
                         let slot = &mut out[(i - first) * k..(i - first + 1) * k];
                         if near.len() == k {
@@ -402,6 +411,7 @@ impl<const D: usize> SeedIndex<D> {
 
 /// Input indices sorted by the Morton code of the first three coordinates (quantised to 21
 /// bits per axis in the bounding box), ties by index: an LSD radix sort, stable.
+#[inline(never)]
 fn morton_order<const D: usize>(seeds: &[Point<D>]) -> Vec<u32> {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
@@ -468,10 +478,8 @@ fn morton_order<const D: usize>(seeds: &[Point<D>]) -> Vec<u32> {
 struct ListScratch<const D: usize> {
     query: QueryScratch,
     candidates: Vec<u32>,
-    coords: Vec<f64>,
-    dist: Vec<f64>,
+    sorted: Vec<(f64, u32)>,
     near: Vec<(f64, u32, u32)>,
-    within: Vec<f64>,
 }
 
 /// Squared distance between an f64 box and an f32 node box (0 if they overlap).
