@@ -1,8 +1,10 @@
 //! The figures of the Enright sphere: `S_adv` the icosphere of radius 0.15 at frequency 72,
 //! `S_new` the frequency-18 icosphere (its vertices are vertices of `S_adv`, mean edge about
 //! 0.010), the seeds its vertices. Prints the volume error before and after
-//! [`optimise_volume`], the triangle quality before and after, and the time per call:
-//! `cargo run --release -p meniscus-volume --example enright [REPEATS]`.
+//! [`optimise_volume`], the triangle quality before and after, and the time per call (wall
+//! clock, and the process's CPU time from `/proc/self/stat` on Linux, which a loaded machine
+//! disturbs less): `cargo run --release -p meniscus-volume --example enright [REPEATS]`
+//! (`RAYON_NUM_THREADS` sets the threads).
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;
@@ -11,6 +13,22 @@ use glam::DVec3;
 use meniscus_mesh::QualityReport;
 use meniscus_mesh::generators::icosphere;
 use meniscus_volume::{VolumeConfig, local_volumes, optimise_volume};
+
+/// CPU seconds used by this process so far (user + system; 0 where `/proc` is missing).
+fn cpu_seconds() -> f64 {
+    const TICKS_PER_SECOND: f64 = 100.0;
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // Fields after the parenthesised command name; utime and stime are 14th and 15th.
+            let rest = s.rsplit_once(')')?.1;
+            let fields: Vec<&str> = rest.split_whitespace().collect();
+            let utime: f64 = fields.get(11)?.parse().ok()?;
+            let stime: f64 = fields.get(12)?.parse().ok()?;
+            Some((utime + stime) / TICKS_PER_SECOND)
+        })
+        .unwrap_or(0.0)
+}
 
 fn main() {
     let repeats: usize = std::env::args()
@@ -48,20 +66,24 @@ fn main() {
     ] {
         let mut times = Vec::new();
         let mut last = None;
+        let cpu = cpu_seconds();
         for _ in 0..repeats.max(1) {
             let t = Instant::now();
             let out = optimise_volume(&s_new, &s_adv, &seeds, &config).expect("optimise");
             times.push(t.elapsed().as_secs_f64());
             last = Some(out);
         }
+        let cpu_per_call = (cpu_seconds() - cpu) / times.len() as f64;
         times.sort_by(f64::total_cmp);
         let (mesh, report) = last.expect("one run");
         let q0 = QualityReport::of(&s_new);
         let q1 = QualityReport::of(&mesh);
         println!(
-            "\n[{name}] median {:.1} ms per call ({} runs)",
+            "\n[{name}] median {:.1} ms wall per call, {:.1} ms CPU per call ({} runs, {} threads)",
             1e3 * times[times.len() / 2],
-            times.len()
+            1e3 * cpu_per_call,
+            times.len(),
+            rayon::current_num_threads()
         );
         println!(
             "  volume error (V(S_new) - V(S_adv)) / V(S_adv): before {:+.5} %, after {:+.6} %",

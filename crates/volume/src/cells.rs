@@ -2,12 +2,13 @@
 //! traces on each Voronoi wall (their area vector and end points), and for `S_new` the
 //! Jacobian row of the cell (how the cell's volume changes when a vertex moves).
 //!
-//! Everything is read from the stored restricted Voronoi diagram of the seeds on the surface,
-//! seed by seed (in parallel; each seed's sums run over its pieces in triangle order, so the
-//! result does not depend on the number of threads).
+//! Everything is gathered in one integration traversal of the restricted Voronoi diagram of
+//! the seeds on the surface (the kernel sums per cell over fixed blocks of triangles, merged
+//! in block order, so the result does not depend on the number of threads), then finished
+//! per cell in parallel.
 
 use glam::DVec3;
-use meniscus_rvd::{Diagram, EdgeSupport, PieceView, VertexLabel};
+use meniscus_rvd::{EdgeSupport, Piece, PolygonIntegrator, RestrictedVoronoi, VertexLabel};
 use rayon::prelude::*;
 
 /// One end of an arc of a seed pair `(i, j)` on one surface.
@@ -70,6 +71,8 @@ enum SegmentEnd {
     Edge(u32, u32),
 }
 
+/// A piece edge on the bisector of the cell's seed and `neighbour`.
+#[derive(Clone, Copy)]
 struct Segment {
     neighbour: u32,
     from: DVec3,
@@ -78,63 +81,97 @@ struct Segment {
     end: SegmentEnd,
 }
 
-/// The per-cell contributions of one surface, for every seed.
-pub(crate) fn gather(
-    diagram: &Diagram<'_, 3>,
-    seeds: &[DVec3],
-    origin: DVec3,
-    jacobian: Option<&JacobianInput<'_>>,
-) -> Vec<CellSide> {
-    (0..seeds.len())
-        .into_par_iter()
-        .map(|i| gather_cell(diagram, i, seeds, origin, jacobian))
-        .collect()
+/// What the traversal accumulates per cell.
+#[derive(Clone, Default)]
+struct CellSums {
+    /// Six times the cone volume.
+    six_cone: f64,
+    /// Every bisector edge of the cell's pieces (all neighbours), in traversal order.
+    segments: Vec<Segment>,
+    /// Jacobian terms `(vertex, value)`, unsorted, with repeats.
+    jacobian: Vec<(u32, f64)>,
 }
 
-fn gather_cell(
-    diagram: &Diagram<'_, 3>,
-    seed: usize,
-    seeds: &[DVec3],
+/// The traversal of one surface's pieces (the kernel sums per cell in a fixed order).
+struct CellIntegrator<'a> {
     origin: DVec3,
-    jacobian: Option<&JacobianInput<'_>>,
-) -> CellSide {
-    let triangles = diagram.surface().triangles();
-    let mut six_cone = 0.0;
-    let mut segments: Vec<Segment> = Vec::new();
-    let mut row: Vec<(u32, f64)> = Vec::new();
-    let mut points: Vec<DVec3> = Vec::new();
-    let mut neighbours: Vec<u32> = Vec::new();
-    for piece in diagram.pieces_of_seed(seed) {
+    jacobian: Option<&'a JacobianInput<'a>>,
+}
+
+impl PolygonIntegrator<3> for CellIntegrator<'_> {
+    type Value = CellSums;
+
+    fn zero(&self) -> CellSums {
+        CellSums::default()
+    }
+
+    fn integrate(&self, piece: &Piece<'_, 3>, sums: &mut CellSums) {
         let n = piece.len();
-        let tri = triangles[piece.triangle()];
-        points.clear();
-        points.extend((0..n).map(|k| DVec3::from_array(piece.point(k))));
-        let a = points[0] - origin;
-        for k in 1..n.saturating_sub(1) {
-            six_cone += a.dot((points[k] - origin).cross(points[k + 1] - origin));
+        let tri = piece.corner_vertices();
+        let point = |k: usize| DVec3::from_array(piece.point(k));
+        // Fan from vertex 0, about the origin.
+        let first = point(0) - self.origin;
+        let mut previous = point(1) - self.origin;
+        let mut six_cone = 0.0;
+        for k in 2..n {
+            let q = point(k) - self.origin;
+            six_cone += first.dot(previous.cross(q));
+            previous = q;
         }
-        if let Some(input) = jacobian {
-            push_jacobian(&piece, tri, input, &mut row);
+        sums.six_cone += six_cone;
+        if let Some(input) = self.jacobian {
+            push_jacobian(piece, tri, input, &mut sums.jacobian);
+        }
+        if piece.is_whole_triangle() {
+            return;
         }
         for k in 0..n {
             let EdgeSupport::Bisector(j) = piece.edge_support(k) else {
                 continue;
             };
-            neighbours.push(j);
-            if (j as usize) <= seed {
-                continue;
-            }
             let next = (k + 1) % n;
-            segments.push(Segment {
+            sums.segments.push(Segment {
                 neighbour: j,
-                from: points[k],
-                to: points[next],
+                from: point(k),
+                to: point(next),
                 start: segment_end(piece.label(k), tri, true),
                 end: segment_end(piece.label(next), tri, false),
             });
         }
     }
-    // Stable: within a pair, segments stay in piece order.
+
+    fn merge(&self, total: &mut CellSums, part: &CellSums) {
+        total.six_cone += part.six_cone;
+        total.segments.extend_from_slice(&part.segments);
+        total.jacobian.extend_from_slice(&part.jacobian);
+    }
+}
+
+/// The per-cell contributions of one surface, for every seed.
+pub(crate) fn gather(
+    rvd: &RestrictedVoronoi<'_, 3>,
+    seeds: &[DVec3],
+    origin: DVec3,
+    jacobian: Option<&JacobianInput<'_>>,
+) -> Vec<CellSide> {
+    let sums = rvd.integrate(&CellIntegrator { origin, jacobian });
+    sums.into_par_iter()
+        .enumerate()
+        .map(|(i, s)| finish_cell(i, s, seeds, jacobian.is_some()))
+        .collect()
+}
+
+fn finish_cell(seed: usize, sums: CellSums, seeds: &[DVec3], jacobian: bool) -> CellSide {
+    let CellSums {
+        six_cone,
+        mut segments,
+        jacobian: mut row,
+    } = sums;
+    let mut neighbours: Vec<u32> = segments.iter().map(|s| s.neighbour).collect();
+    neighbours.sort_unstable();
+    neighbours.dedup();
+    // Each pair is kept by its smaller seed. Stable: within a pair, traversal order.
+    segments.retain(|s| s.neighbour as usize > seed);
     segments.sort_by_key(|s| s.neighbour);
     let mut pairs = Vec::new();
     let mut g = 0;
@@ -148,7 +185,7 @@ fn gather_cell(
         pairs.push(pair_side(j, m, &segments[g..h]));
         g = h;
     }
-    if jacobian.is_some() {
+    if jacobian {
         row.sort_by_key(|e| e.0);
         row.dedup_by(|later, kept| {
             if later.0 == kept.0 {
@@ -159,8 +196,6 @@ fn gather_cell(
             }
         });
     }
-    neighbours.sort_unstable();
-    neighbours.dedup();
     CellSide {
         cone: six_cone / 6.0,
         pairs,
@@ -255,7 +290,7 @@ fn pair_side(neighbour: u32, m: DVec3, segments: &[Segment]) -> PairSide {
 /// surface by `d_k φ_k n_k` (`φ_k` its hat function), which changes the volume inside the
 /// cell by `d_k n_k · ∫_piece φ_k N dA` (`N` the unit normal).
 fn push_jacobian(
-    piece: &PieceView<'_, 3>,
+    piece: &Piece<'_, 3>,
     tri: [u32; 3],
     input: &JacobianInput<'_>,
     row: &mut Vec<(u32, f64)>,

@@ -216,18 +216,18 @@ pub(crate) struct Evaluation {
 }
 
 /// The fixed side of the computation: seeds, origin and the `S_adv` contributions.
-pub(crate) struct Evaluator {
+pub(crate) struct Evaluator<'a> {
     seeds: Vec<DVec3>,
     seed_points: Vec<[f64; 3]>,
     origin: DVec3,
     adv: Vec<CellSide>,
-    adv_mesh: TriMesh,
+    adv_mesh: &'a TriMesh,
     volume_adv: f64,
 }
 
-impl Evaluator {
+impl<'a> Evaluator<'a> {
     /// Computes the diagram of the seeds on `s_adv` once (inputs already checked).
-    pub fn new(s_adv: &TriMesh, seeds: &[DVec3], origin: DVec3) -> Result<Self, VolumeError> {
+    pub fn new(s_adv: &'a TriMesh, seeds: &[DVec3], origin: DVec3) -> Result<Self, VolumeError> {
         let seed_points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
         let adv = surface_cells(
             s_adv,
@@ -242,7 +242,7 @@ impl Evaluator {
             seed_points,
             origin,
             adv,
-            adv_mesh: s_adv.clone(),
+            adv_mesh: s_adv,
             volume_adv: s_adv.signed_volume(),
         })
     }
@@ -293,7 +293,7 @@ impl Evaluator {
             },
             adv: SurfaceView {
                 cells: &self.adv,
-                mesh: &self.adv_mesh,
+                mesh: self.adv_mesh,
             },
         };
         // Per seed: its cone difference plus its walls with larger neighbours.
@@ -417,6 +417,5 @@ fn surface_cells(
     let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
     let rvd =
         RestrictedVoronoi::new(&surface, seed_points, &RvdConfig::default()).map_err(rvd_error)?;
-    let diagram = rvd.diagram();
-    Ok(gather(&diagram, seeds, origin, jacobian))
+    Ok(gather(&rvd, seeds, origin, jacobian))
 }
