@@ -122,35 +122,34 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     ) {
         let first = b * BLOCK_TRIANGLES;
         let last = (first + BLOCK_TRIANGLES).min(self.surface.triangle_count());
-        let mut start: Option<u32> = None;
+        clipper.reached.clear();
         for t in first..last {
             let tri = Tri::new(self.surface, t);
-            // Any seed whose cell meets the triangle can start the propagation: first try the
-            // previous triangle's (neighbouring triangles usually share it), else the seed
-            // nearest to the first corner.
-            let tried = start.filter(|&s| {
-                clipper.clip(&tri, s, &self.seeds);
-                clipper.poly.len() >= 3
-            });
-            let s0 = match tried {
-                Some(s) => s,
-                None => {
-                    let s = match start {
-                        Some(s) => self.walk_nearest(tri.corners[0], s, &mut clipper.query),
-                        None => self.seeds.nearest(tri.corners[0], &mut clipper.query),
-                    };
-                    clipper.clip(&tri, s, &self.seeds);
-                    s
+            // Start from the seed nearest to the first corner (its cell holds the corner),
+            // found by a walk from the nearest of the previous triangle's seeds.
+            let c0 = tri.corners[0];
+            let s0 = if clipper.reached.is_empty() {
+                self.seeds.nearest(c0, &mut clipper.query)
+            } else {
+                let mut best = clipper.reached[0];
+                let mut gb = squared_distance(c0, &self.seeds.points[best as usize]);
+                for &s in &clipper.reached[1..] {
+                    let g = squared_distance(c0, &self.seeds.points[s as usize]);
+                    if g < gb
+                        || (g == gb
+                            && self.seeds.original[s as usize] < self.seeds.original[best as usize])
+                    {
+                        best = s;
+                        gb = g;
+                    }
                 }
+                self.walk_nearest(c0, best, &mut clipper.query)
             };
-            start = Some(s0);
             clipper.start_triangle(s0);
             let mut k = 0;
             while k < clipper.reached.len() {
                 let i = clipper.reached[k];
-                if k > 0 {
-                    clipper.clip(&tri, i, &self.seeds);
-                }
+                clipper.clip(&tri, i, &self.seeds);
                 k += 1;
                 if clipper.poly.len() < 3 {
                     continue;

@@ -534,3 +534,61 @@ fn box_distance<const D: usize>(q: &Point<D>, b: &Aabb) -> f64 {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use meniscus_mesh::rng::SplitMix64;
+
+    /// Every list is the exact k-nearest prefix (distance, then input index) of a brute-force
+    /// sort, in 3-D and 6-D, with clustered and duplicated seeds.
+    fn check<const D: usize>(seeds: &[Point<D>], config: &RvdConfig) {
+        let index = SeedIndex::build(seeds, config).unwrap();
+        let internal_of: Vec<u32> = {
+            let mut v = vec![0u32; seeds.len()];
+            for (k, &o) in index.original.iter().enumerate() {
+                v[o as usize] = k as u32;
+            }
+            v
+        };
+        for i in 0..seeds.len() {
+            let mut all: Vec<(f64, u32)> = (0..seeds.len())
+                .filter(|&j| j != i)
+                .map(|j| (squared_distance(&seeds[i], &seeds[j]), j as u32))
+                .collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let list: Vec<u32> = index
+                .list(internal_of[i])
+                .iter()
+                .map(|&j| index.original[j as usize])
+                .collect();
+            let want: Vec<u32> = all.iter().take(index.list_len()).map(|e| e.1).collect();
+            assert_eq!(list, want, "seed {i}");
+        }
+    }
+
+    #[test]
+    fn lists_are_exact_nearest_prefixes() {
+        let mut rng = SplitMix64::new(3);
+        let mut seeds: Vec<Point<3>> = (0..3000).map(|_| rng.unit_vector().to_array()).collect();
+        // A tight cluster and duplicates.
+        for k in 0..200 {
+            let p = seeds[k];
+            seeds.push([p[0] + 1e-7 * rng.next_f64(), p[1], p[2]]);
+        }
+        seeds.extend_from_within(0..50);
+        check(&seeds, &RvdConfig::default());
+        check(
+            &seeds,
+            &RvdConfig {
+                neighbours: 5,
+                seeds_per_leaf: 1,
+            },
+        );
+        let lifted: Vec<Point<6>> = seeds
+            .iter()
+            .map(|p| [p[0], p[1], p[2], 0.3 * p[0], -0.2 * p[2], 0.1 * p[1]])
+            .collect();
+        check(&lifted, &RvdConfig::default());
+    }
+}
