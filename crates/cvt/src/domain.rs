@@ -81,7 +81,7 @@ impl<const D: usize> CvtDomain<D> {
                 found: density.len(),
             });
         }
-        DensityCvtIntegrator::try_new(&density)?;
+        DensityCvtIntegrator::try_new(&self.surface, &density)?;
         self.density = Some(density);
         Ok(self)
     }
@@ -123,7 +123,9 @@ impl<const D: usize> CvtDomain<D> {
         let rvd = RestrictedVoronoi::new(&self.surface, seeds, &self.rvd)?;
         match &self.density {
             None => Ok(rvd.cvt()),
-            Some(rho) => Ok(rvd.cvt_with_density(&DensityCvtIntegrator::try_new(rho)?)?),
+            Some(rho) => {
+                Ok(rvd.cvt_with_density(&DensityCvtIntegrator::try_new(&self.surface, rho)?))
+            }
         }
     }
 
