@@ -53,7 +53,9 @@ fn with_density<const D: usize>(
     }
 }
 
-/// The optimisation on a prepared domain, seeds in and out as 3-D points.
+/// The optimisation on a prepared domain (build it once to optimise several seed sets on one
+/// surface), seeds in and out as 3-D points. The domain's dimension and density stand:
+/// `config.dimension` and `config.density` are not read.
 pub fn optimise_on<const D: usize>(
     domain: &CvtDomain<D>,
     seeds: &[DVec3],

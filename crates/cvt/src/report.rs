@@ -44,7 +44,9 @@ pub struct PhaseReport {
     pub seconds: f64,
     /// Of which in the RVD (neighbour search and integration pass).
     pub rvd_seconds: f64,
-    /// Of which projecting seeds onto the surface.
+    /// Of which projecting seeds onto the surface (for Lloyd, the initial placement of the
+    /// input seeds included; for L-BFGS, the final projection). The rest of an L-BFGS phase
+    /// is argmin's vector algebra and line search bookkeeping.
     pub projection_seconds: f64,
 }
 
@@ -61,7 +63,7 @@ pub struct CvtReport {
     pub iterations: Vec<IterationRecord>,
     /// The Lloyd phase.
     pub lloyd: PhaseReport,
-    /// The L-BFGS phase (its `projection_seconds` is the final projection).
+    /// The L-BFGS phase.
     pub lbfgs: PhaseReport,
     /// Why L-BFGS stopped (argmin's termination reason), if it ran.
     pub lbfgs_termination: Option<String>,
