@@ -108,6 +108,8 @@ fn draw_panels<DB: DrawingBackend>(
             .x_desc(&panel.x_label)
             .y_desc(&panel.y_label)
             .label_style((FONT, 14))
+            .x_label_formatter(&|v| tick_label(*v))
+            .y_label_formatter(&|v| tick_label(*v))
             .axis_desc_style((FONT, 16))
             .draw()
             .map_err(err)?;
@@ -134,6 +136,20 @@ fn draw_panels<DB: DrawingBackend>(
             .map_err(err)?;
     }
     Ok(())
+}
+
+/// A tick value without trailing zeros: `13000`, `0.25`, `-1.5e-5`.
+fn tick_label(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let magnitude = v.abs();
+    if !(1e-3..1e6).contains(&magnitude) {
+        return format!("{v:.2e}");
+    }
+    let text = format!("{v:.4}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    text.to_string()
 }
 
 /// Axis ranges covering every point, padded by 5 % (and widened when flat).
