@@ -65,7 +65,7 @@ pub use integrate::{
 };
 pub use piece::{EdgeSupport, Piece, VertexLabel};
 pub use stored::{Diagram, PieceView};
-pub use surface::{Surface, lift_point, lift_seeds, spatial_part, vertex_normals};
+pub use surface::{Surface, lift_point, lift_seeds, spatial_part};
 
 /// A point of `R^D`.
 pub type Point<const D: usize> = [f64; D];

@@ -97,13 +97,13 @@ impl Surface<3> {
 
 impl Surface<6> {
     /// The mesh lifted to `R^6`: vertex `x` becomes `(x, s·n)` with `n` its area-weighted unit
-    /// normal ([`vertex_normals`]) and `s = scale`. With `scale = 0` this is the isotropic
+    /// normal ([`TriMesh::vertex_normals`]) and `s = scale`. With `scale = 0` this is the isotropic
     /// diagram embedded in `R^6`.
     pub fn lifted(mesh: &TriMesh, scale: f64) -> Result<Self, RvdError> {
         if !scale.is_finite() {
             return Err(RvdError::BadConfig { field: "scale" });
         }
-        let normals = vertex_normals(mesh);
+        let normals = mesh.vertex_normals();
         let points = mesh
             .positions()
             .iter()
@@ -112,29 +112,6 @@ impl Surface<6> {
             .collect();
         Self::try_new(points, mesh.triangles().to_vec())
     }
-}
-
-/// Area-weighted vertex normals of a mesh, normalised: the sum of the (area-scaled) normals
-/// of the triangles around each vertex. A vertex with no non-degenerate triangle, or whose
-/// normals cancel, gets the zero vector. Triangles with out-of-range indices are skipped.
-pub fn vertex_normals(mesh: &TriMesh) -> Vec<DVec3> {
-    let positions = mesh.positions();
-    let mut normals = vec![DVec3::ZERO; positions.len()];
-    for &[a, b, c] in mesh.triangles() {
-        let (a, b, c) = (a as usize, b as usize, c as usize);
-        if a >= positions.len() || b >= positions.len() || c >= positions.len() {
-            continue;
-        }
-        // The cross product is twice the area times the unit normal: area weighting.
-        let n = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
-        normals[a] += n;
-        normals[b] += n;
-        normals[c] += n;
-    }
-    for n in &mut normals {
-        *n = n.normalize_or_zero();
-    }
-    normals
 }
 
 /// The lifted point `(x, s·n)` of `R^6`.

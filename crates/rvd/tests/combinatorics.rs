@@ -185,7 +185,7 @@ fn combinatorics_cases() {
     // A torus with one seed: χ = 0.
     check(
         "torus one seed",
-        &torus(30, 12),
+        &torus(0.2),
         &[[2.0, 0.0, 0.0]],
         Expect {
             components_per_seed: Some(1),
@@ -200,7 +200,7 @@ fn combinatorics_cases() {
     // they meet along two closed arcs (inner and outer equator).
     check(
         "torus two seeds",
-        &torus(40, 16),
+        &torus(0.15),
         &[[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]],
         Expect {
             components_per_seed: Some(1),
@@ -215,7 +215,7 @@ fn combinatorics_cases() {
     // tori, each a cylinder (χ = 0, two loops), meeting in two closed arcs.
     check(
         "torus halves",
-        &torus(40, 16),
+        &torus(0.15),
         &[[3.0, 0.0, 0.0], [-3.0, 0.0, 0.0]],
         Expect {
             components_per_seed: Some(1),

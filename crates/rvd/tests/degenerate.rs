@@ -40,27 +40,6 @@ fn check(name: &str, mesh: &TriMesh, seeds: &[Point<3>]) {
     }
 }
 
-fn cube() -> TriMesh {
-    let p: Vec<DVec3> = (0..8)
-        .map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-        .collect();
-    let t = vec![
-        [0, 2, 3],
-        [0, 3, 1],
-        [4, 5, 7],
-        [4, 7, 6],
-        [0, 1, 5],
-        [0, 5, 4],
-        [2, 6, 7],
-        [2, 7, 3],
-        [0, 4, 6],
-        [0, 6, 2],
-        [1, 3, 7],
-        [1, 7, 5],
-    ];
-    TriMesh::new_unchecked(p, t)
-}
-
 #[test]
 fn degenerate_inputs() {
     let mesh = sphere(6);
@@ -95,8 +74,8 @@ fn degenerate_inputs() {
     // All seeds at the same point.
     check("all coincident", &mesh, &[[0.3, 0.2, 0.1]; 7]);
     // Cospherical: the eight corners of a cube as seeds on the cube.
-    let corners: Vec<Point<3>> = cube().positions().iter().map(|p| p.to_array()).collect();
-    check("cube corners", &cube(), &corners);
+    let corners: Vec<Point<3>> = cube(1).positions().iter().map(|p| p.to_array()).collect();
+    check("cube corners", &cube(1), &corners);
     // The cube's face centres and centre: equidistant from many corners.
     let mut centres = vec![[0.5, 0.5, 0.5]];
     centres.extend([
@@ -107,7 +86,7 @@ fn degenerate_inputs() {
         [0.0, 0.5, 0.5],
         [1.0, 0.5, 0.5],
     ]);
-    check("cube centres", &cube(), &centres);
+    check("cube centres", &cube(1), &centres);
     // A seed far from the surface, with others on it; a lone far seed.
     let mut far = to_points3(&points);
     far.push([1e6, -3e5, 2e5]);

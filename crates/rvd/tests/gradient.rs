@@ -37,7 +37,9 @@ fn check<const D: usize>(
     for _ in 0..12 {
         let i = (rng.next_u64() % seeds.len() as u64) as usize;
         let d = (rng.next_u64() % D as u64) as usize;
-        let h = 1e-5;
+        // Truncation error ~ h² F'''/6 is large near tiny cells (measured: 4e-7 at h = 1e-5
+        // on the noisy blob in 6-D, shrinking as h²); rounding ~ ε F / h stays far below.
+        let h = 1e-6;
         let mut plus = seeds.to_vec();
         plus[i][d] += h;
         let mut minus = seeds.to_vec();
@@ -54,7 +56,7 @@ fn check<const D: usize>(
 
 #[test]
 fn gradient_matches_finite_differences() {
-    let mesh = bumpy(10, 5);
+    let mesh = bumpy(0.15, 5);
     let surface = Surface::from_mesh(&mesh).unwrap();
     let (points, normals) = surface_points(&mesh, 60, 0.05, 8);
     let seeds = to_points3(&points);
@@ -77,7 +79,7 @@ fn gradient_matches_finite_differences() {
 
 #[test]
 fn density_one_is_no_density() {
-    let mesh = torus(30, 12);
+    let mesh = torus(0.2);
     let surface = Surface::from_mesh(&mesh).unwrap();
     let (points, _) = surface_points(&mesh, 40, 0.02, 3);
     let seeds = to_points3(&points);

@@ -159,8 +159,8 @@ fn check<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>], c
 fn meshes() -> Vec<(&'static str, TriMesh)> {
     vec![
         ("sphere", sphere(8)),
-        ("torus", torus(40, 20)),
-        ("bumpy", bumpy(8, 7)),
+        ("torus", torus(0.15)),
+        ("bumpy", bumpy(0.2, 7)),
     ]
 }
 

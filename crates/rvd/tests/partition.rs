@@ -41,11 +41,11 @@ fn partition_identity() {
             &sphere_seeds(count, count as u64),
         );
     }
-    let torus = torus(60, 24);
+    let torus = torus(0.1);
     let surface = Surface::from_mesh(&torus).unwrap();
     let (points, _) = surface_points(&torus, 2000, 0.05, 3);
     check("torus/2000", &surface, &to_points3(&points));
-    let blob: TriMesh = bumpy(16, 9);
+    let blob: TriMesh = bumpy(0.1, 9);
     let (lo, hi) = blob.bounding_box().unwrap();
     let s = 0.04 * (hi - lo).length();
     let lifted = Surface::lifted(&blob, s).unwrap();

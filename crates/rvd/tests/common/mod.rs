@@ -12,40 +12,41 @@ pub fn sphere(frequency: u32) -> TriMesh {
     meniscus_mesh::generators::icosphere(DVec3::new(0.1, -0.2, 0.3), 1.0, frequency)
 }
 
-/// A torus of major radius 1 and minor radius 0.4 on an `nu × nv` grid, outward oriented.
-pub fn torus(nu: usize, nv: usize) -> TriMesh {
-    let mut positions = Vec::with_capacity(nu * nv);
-    for i in 0..nu {
-        let u = i as f64 / nu as f64 * std::f64::consts::TAU;
-        for j in 0..nv {
-            let v = j as f64 / nv as f64 * std::f64::consts::TAU;
-            let r = 1.0 + 0.4 * v.cos();
-            positions.push(DVec3::new(r * u.cos(), r * u.sin(), 0.4 * v.sin()));
-        }
-    }
-    let id = |i: usize, j: usize| ((i % nu) * nv + (j % nv)) as u32;
-    let mut triangles = Vec::with_capacity(2 * nu * nv);
-    for i in 0..nu {
-        for j in 0..nv {
-            triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-            triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-        }
-    }
-    TriMesh::new_unchecked(positions, triangles)
+/// A torus of major radius 1 and minor radius 0.4 with about `2 / h²·…` triangles of edge
+/// `target_edge` (the mesh crate's generator).
+pub fn torus(target_edge: f64) -> TriMesh {
+    use meniscus_mesh::generators::{TorusParams, torus};
+    torus(&TorusParams {
+        major_radius: 1.0,
+        minor_radius: 0.4,
+        target_edge,
+        ..TorusParams::default()
+    })
+    .expect("valid torus parameters")
 }
 
-/// A bumpy blob with per-vertex noise: a sphere whose radius is modulated by a few waves,
-/// then every vertex jittered.
-pub fn bumpy(frequency: u32, seed: u64) -> TriMesh {
-    let mut rng = SplitMix64::new(seed);
-    let (mut positions, triangles) =
-        meniscus_mesh::generators::icosphere(DVec3::ZERO, 1.0, frequency).into_parts();
-    for p in &mut positions {
-        let bump = 1.0 + 0.2 * (3.0 * p.x).sin() * (4.0 * p.y).sin() * (2.0 * p.z + 0.5).sin();
-        let jitter = 0.01 * rng.uniform(-1.0, 1.0);
-        *p *= bump + jitter;
-    }
-    TriMesh::new_unchecked(positions, triangles)
+/// A bumpy blob with radial and tangential vertex noise (the mesh crate's generator).
+pub fn bumpy(target_edge: f64, seed: u64) -> TriMesh {
+    use meniscus_mesh::generators::{BumpyBlobParams, bumpy_blob};
+    bumpy_blob(&BumpyBlobParams {
+        target_edge,
+        radial_noise: 0.3,
+        tangential_noise: 0.2,
+        seed,
+        ..BumpyBlobParams::default()
+    })
+    .expect("valid blob parameters")
+}
+
+/// The unit cube `[0, 1]³` split into `n × n` squares per face.
+pub fn cube(n: u32) -> TriMesh {
+    use meniscus_mesh::generators::{CubeParams, cube};
+    cube(&CubeParams {
+        center: DVec3::splat(0.5),
+        side: 1.0,
+        subdivisions: n,
+    })
+    .expect("valid cube parameters")
 }
 
 /// Uniform random points on the mesh (area-weighted triangle, uniform barycentrics) pushed
@@ -58,7 +59,7 @@ pub fn surface_points(
     seed: u64,
 ) -> (Vec<DVec3>, Vec<DVec3>) {
     let mut rng = SplitMix64::new(seed);
-    let normals = meniscus_rvd::vertex_normals(mesh);
+    let normals = mesh.vertex_normals();
     let tris = mesh.triangles();
     let mut cumulative = Vec::with_capacity(tris.len());
     let mut total = 0.0;
