@@ -86,7 +86,7 @@ fn main() {
             rayon::current_num_threads()
         );
         println!(
-            "  volume error (V(S_new) - V(S_adv)) / V(S_adv): before {:+.5} %, after {:+.6} %",
+            "  volume error (V(S_new) - V(S_adv)) / V(S_adv): before {:+.5} %, after {:+.3e} %",
             100.0 * report.before.relative_volume_difference,
             100.0 * report.after.relative_volume_difference
         );

@@ -36,7 +36,8 @@
 //! with `A_ij` pointing from cell `i` into cell `j`. Each wall is computed **once** per pair,
 //! from cell `i`'s pieces (`i < j`), and enters `V_i` with `+` and `V_j` with `−`: walls cancel
 //! exactly in the sum, and `Σ_i V_i = V(S_new) − V(S_adv)` up to rounding whatever the
-//! combinatorics (the pieces of each surface tile it, so their cones add up to its volume).
+//! combinatorics (the pieces of each surface tile it, so their cones add up to its volume;
+//! for closed surfaces, whose cone volume does not depend on `o`).
 //!
 //! **Closing the walls** (module [`walls`]). Seen from cell `i`, the boundary of
 //! `In(S) ∩ F_ij` (`F_ij` the Voronoi face of the pair) is the surface's arcs reversed plus
@@ -64,7 +65,7 @@
 //! defined above, independent of `o`, for any seeds, on or off the surfaces (the tests check
 //! it against a brute-force polytope clipping). Not seen: a Voronoi face lying between the
 //! surfaces whose sides no walk reaches.
-
+//!
 //! # Minimisation
 //!
 //! [`optimise_volume`] moves vertex `k` of `S_new` to `x_k + d_k n_k` (unit area-weighted

@@ -9,7 +9,11 @@
 //! [`VolumeConfig::smoothing`] and `ā_ab` the mean of the two end points' area shares
 //! (`a_k = ⅓ Σ` of the areas of the triangles at `k`, on the input `S_new`). The smoothing
 //! term keeps the offset field smooth, so triangles keep their shape; its units match the
-//! first term's (volume²), so `μ` is dimensionless.
+//! first term's (volume²), so `μ` is dimensionless. It biases the minimiser (the RMS local
+//! volume left is about `μ` times the initial one) and keeps the problem well posed when
+//! there are fewer cells than vertices or cells that see little of a vertex; on well-shaped
+//! remeshed surfaces the triangle quality is the same at `μ = 0`, since the offsets (a
+//! fraction of the sagitta) are set by the geometry.
 //!
 //! **Iteration** (Gauss–Newton). With `J` the exact Jacobian `∂V_i/∂d_k = n_k · ∫_{cell i on
 //! S_new} φ_k N dA` (cells fixed; `φ_k` the hat function of vertex `k`, `N` the unit normal)
@@ -19,7 +23,10 @@
 //! length `h_k`, then try `d + t Δ` for `t = 1, ½, ¼, …` ([`VolumeConfig::max_halvings`]),
 //! each clamped to `|d_k| ≤` [`VolumeConfig::max_offset`]` · h_k`, until `E` decreases. Stop
 //! when the RMS of the `V_i` is below [`VolumeConfig::relative_tolerance`] times its initial
-//! value, after [`VolumeConfig::max_iterations`] iterations, or when no step decreases `E`.
+//! value, when the step's predicted decrease of `E` is below
+//! [`VolumeConfig::min_relative_decrease`] times `E`, after [`VolumeConfig::max_iterations`]
+//! iterations, or when no step decreases `E`. Each iteration and each halving computes the
+//! diagram of the seeds on the moved `S_new` (that of `S_adv` is computed once).
 //! Vertices with a zero normal (no non-degenerate triangle) or no edge do not move.
 //!
 //! **Global constraint** (optional, [`VolumeConfig::target_volume`]): afterwards, one

@@ -21,7 +21,7 @@ use glam::DVec3;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::generators::{CubeParams, cube};
 use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface};
-use meniscus_volume::{local_volumes, local_volumes_about};
+use meniscus_volume::{ClosingCounts, local_volumes, local_volumes_about};
 
 /// Per cell: (cone volume about `c` of its pieces on `mesh`, their area).
 fn cell_cones(mesh: &TriMesh, seeds: &[DVec3], c: DVec3) -> Vec<(f64, f64)> {
@@ -307,9 +307,11 @@ fn convex_surfaces_match_the_polytope_oracle() {
         ("random 150", in_box(box_lo, box_hi, 150, 23)),
         ("random 400", in_box(box_lo, box_hi, 400, 24)),
     ];
+    let mut exercised = ClosingCounts::default();
     for (name, seeds) in &seed_sets {
         let local = local_volumes(&s_new, &s_adv, seeds).unwrap();
         assert!(local.closings.is_exact(), "{name}: {:?}", local.closings);
+        exercised.add(&local.closings);
         let scale = s_adv.signed_volume() / seeds.len() as f64;
         for (i, &v) in local.volumes.iter().enumerate() {
             let oracle =
@@ -321,6 +323,14 @@ fn convex_surfaces_match_the_polytope_oracle() {
             );
         }
     }
+    // Every exact closing rule was checked against the oracle.
+    assert!(
+        exercised.along_edge > 0
+            && exercised.around_face > 0
+            && exercised.winding_numbers > 0
+            && exercised.between_faces > 0,
+        "{exercised:?}"
+    );
 }
 
 #[test]
