@@ -33,7 +33,7 @@ const PANEL_WIDTH: u32 = 1000;
 const PANEL_HEIGHT: u32 = 360;
 const FONT: &str = "sans-serif";
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The embedded font is valid TrueType; a failure here would be a broken dependency.
