@@ -113,7 +113,7 @@ impl SurfaceProjector {
             original,
             slot_of,
             triangles: triangles.to_vec(),
-            normals: meniscus_rvd::vertex_normals(mesh),
+            normals: mesh.vertex_normals(),
             bvh,
             diagonal,
         })
