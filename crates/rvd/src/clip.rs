@@ -37,7 +37,7 @@ const EPS: f64 = f64::EPSILON * 0.5;
 const FILTER_FLOOR: f64 = 1e-290;
 /// A vertex whose barycentric error bound exceeds this is recomputed exactly.
 const MAX_VERTEX_ERROR: f64 = 1e-10;
-/// Relative slack of the security radius (see [`Clipper::stop_bound`]).
+/// Relative slack of the security radius (see [`Clipper::bounds`]).
 const SECURITY_SLACK: f64 = 1e-9;
 
 /// A line of the current cell's polygon: a triangle edge or a bisector.

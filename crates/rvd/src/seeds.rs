@@ -230,7 +230,7 @@ impl<const D: usize> SeedIndex<D> {
                             let o = self.original[j as usize];
                             if near.len() == k {
                                 let last = near[k - 1];
-                                if (d, o) >= (last.0, last.1) {
+                                if !before(d, o, last.0, last.1) {
                                     continue;
                                 }
                                 near.pop();
@@ -238,7 +238,7 @@ impl<const D: usize> SeedIndex<D> {
                             // Insertion by hand: arrivals are nearly sorted.
                             let mut at = near.len();
                             near.push((d, o, j));
-                            while at > 0 && (near[at - 1].0, near[at - 1].1) > (d, o) {
+                            while at > 0 && before(d, o, near[at - 1].0, near[at - 1].1) {
                                 near[at] = near[at - 1];
                                 at -= 1;
                             }
@@ -324,7 +324,8 @@ impl<const D: usize> SeedIndex<D> {
 
     /// The `k` nearest seeds of `q` (excluding internal seed `exclude`), in
     /// `scratch.best` as `(squared distance, original index, internal index)`, nearest
-    /// first, ties by original index. `bound` is an upper bound of the k-th distance
+    /// first, ties by original index (`k = usize::MAX`: every seed within `bound`). `bound` is
+    /// an upper bound of the k-th distance
     /// (infinity if unknown); with fewer than `k` seeds within it the result is short.
     pub(crate) fn knn(
         &self,
@@ -341,6 +342,7 @@ impl<const D: usize> SeedIndex<D> {
         }
         let stack = &mut scratch.stack;
         stack.clear();
+        let unbounded = k == usize::MAX;
         let mut limit = bound;
         stack.push((0.0, 0));
         while let Some((d, node)) = stack.pop() {
@@ -358,14 +360,19 @@ impl<const D: usize> SeedIndex<D> {
                         continue;
                     }
                     let oj = self.original[j as usize];
+                    if unbounded {
+                        // A range query: collect, sort once at the end.
+                        best.push((dj, oj, j));
+                        continue;
+                    }
                     if best.len() == k {
                         let &(dl, ol, _) = best.last().expect("k > 0");
-                        if (dj, oj) >= (dl, ol) {
+                        if !before(dj, oj, dl, ol) {
                             continue;
                         }
                         best.pop();
                     }
-                    let at = best.partition_point(|&(de, oe, _)| (de, oe) < (dj, oj));
+                    let at = best.partition_point(|&(de, oe, _)| before(de, oe, dj, oj));
                     best.insert(at, (dj, oj, j));
                     if best.len() == k {
                         limit = limit.min(best[k - 1].0);
@@ -389,6 +396,9 @@ impl<const D: usize> SeedIndex<D> {
                     stack.push((dn, near));
                 }
             }
+        }
+        if unbounded {
+            best.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         }
     }
 
@@ -471,6 +481,12 @@ fn morton_order<const D: usize>(seeds: &[Point<D>]) -> Vec<u32> {
         std::mem::swap(&mut keys, &mut other);
     }
     keys.into_iter().map(|(_, i)| i).collect()
+}
+
+/// The order of neighbours: `(distance, input index)` lexicographically.
+#[inline(always)]
+fn before(d: f64, o: u32, e: f64, p: u32) -> bool {
+    d < e || (d == e && o < p)
 }
 
 /// Scratch of the list builder.
