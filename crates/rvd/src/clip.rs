@@ -53,16 +53,12 @@ pub(crate) struct Line {
 }
 
 /// A polygon vertex: barycentric coordinates with an error bound, the lines it lies on
-/// (incoming edge, outgoing edge; indices into the line list), and cached distances.
+/// (incoming edge, outgoing edge; indices into the line list).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Vert {
     pub(crate) lam: [f64; 3],
     /// Bound on `|λ̂_k − λ_k|` plus rounding slack for the filter.
     err: f64,
-    /// `‖x − p_i‖²` estimated (exact formula of the barycentric point).
-    r2: f64,
-    /// `Σ λ_v ĝ_i(v)`, an upper bound of `r2` used to scale slacks.
-    q: f64,
     pub(crate) lin: u32,
     pub(crate) lout: u32,
 }
@@ -73,21 +69,17 @@ pub(crate) struct Tri<'a, const D: usize> {
     pub(crate) vertices: [u32; 3],
     pub(crate) corners: [&'a Point<D>; 3],
     pub(crate) area: f64,
-    /// Squared edge lengths opposite corners 0, 1, 2.
-    pub(crate) edge2: [f64; 3],
 }
 
 impl<'a, const D: usize> Tri<'a, D> {
     pub(crate) fn new(surface: &'a Surface<D>, t: usize) -> Self {
         let vertices = surface.triangles()[t];
         let pts = surface.points();
-        let m = surface.metrics(t);
         Self {
             index: t as u32,
             vertices,
             corners: vertices.map(|v| &pts[v as usize]),
-            area: m[0],
-            edge2: [m[1], m[2], m[3]],
+            area: surface.triangle_area(t),
         }
     }
 }
@@ -217,8 +209,6 @@ impl<const D: usize> Clipper<D> {
             Vert {
                 lam,
                 err: 0.0,
-                r2: gi[m],
-                q: gi[m],
                 lin: ((m + 1) % 3) as u32,
                 lout: ((m + 2) % 3) as u32,
             }
@@ -285,15 +275,15 @@ impl<const D: usize> Clipper<D> {
                 self.ys.clear();
                 return;
             }
-            self.rebuild(tri, line, seeds);
+            self.rebuild(line);
             bounds = self.bounds(r_t2);
         }
     }
 
     /// Bounds of the current polygon. With `R²` the largest squared distance from the seed
-    /// to a vertex, `Q` the largest `Σ λ_m ĝ_i(c_m)` and `δ = 3 e R_T` the largest vertex
-    /// position error (`e` the barycentric error bound, `R_T²` the largest `ĝ_i` at the
-    /// corners):
+    /// to a vertex (from the vertex offsets), `Q = R_T²` the largest `ĝ_i` at the corners
+    /// (which bounds `Σ λ_m ĝ_i(c_m)` at every point of the triangle) and `δ = 3 e R_T` the
+    /// largest vertex position error (`e` the barycentric error bound):
     /// - the security radius: no seed with `d² > 4 R² (1 + 3s) + s Q + 4 (1 + 1/s) δ²`
     ///   (`s` = [`SECURITY_SLACK`]) can cut, its bisector lying beyond the polygon even
     ///   allowing for the rounding of the vertex distances and positions and of the model's
@@ -302,13 +292,18 @@ impl<const D: usize> Clipper<D> {
     ///   computed `2 y·u` may sit from the model's `d² − f_ij` at a vertex.
     fn bounds(&self, r_t2: f64) -> Bounds {
         let mut r2 = 0.0f64;
-        let mut q = 0.0f64;
+        for y in &self.ys {
+            let mut s = 0.0;
+            for d in 0..D {
+                s += y[d] * y[d];
+            }
+            r2 = if s > r2 { s } else { r2 };
+        }
         let mut err = 0.0f64;
         for v in &self.poly {
-            r2 = if v.r2 > r2 { v.r2 } else { r2 };
-            q = if v.q > q { v.q } else { q };
             err = if v.err > err { v.err } else { err };
         }
+        let q = r_t2;
         let delta2 = 9.0 * err * err * r_t2;
         Bounds {
             stop: 4.0 * r2 * (1.0 + 3.0 * SECURITY_SLACK)
@@ -395,7 +390,7 @@ impl<const D: usize> Clipper<D> {
     }
 
     /// Sutherland–Hodgman rebuild of the polygon from `self.sides`.
-    fn rebuild(&mut self, tri: &Tri<'_, D>, line: Line, seeds: &SeedIndex<D>) {
+    fn rebuild(&mut self, line: Line) {
         let n = self.poly.len();
         let new_line = self.lines.len() as u32;
         self.lines.push(line);
@@ -409,12 +404,12 @@ impl<const D: usize> Clipper<D> {
                 self.next.push(va);
                 self.next_ys.push(self.ys[a]);
                 if !ib {
-                    let v = self.intersect(tri, va.lout, new_line, seeds);
+                    let v = self.intersect(va.lout, new_line);
                     self.next_ys.push(self.offset(&v.lam));
                     self.next.push(v);
                 }
             } else if ib {
-                let v = self.intersect(tri, new_line, va.lout, seeds);
+                let v = self.intersect(new_line, va.lout);
                 self.next_ys.push(self.offset(&v.lam));
                 self.next.push(v);
             }
@@ -431,7 +426,7 @@ impl<const D: usize> Clipper<D> {
     }
 
     /// The vertex where lines `lin` (incoming) and `lout` (outgoing) meet.
-    fn intersect(&self, tri: &Tri<'_, D>, lin: u32, lout: u32, seeds: &SeedIndex<D>) -> Vert {
+    fn intersect(&self, lin: u32, lout: u32) -> Vert {
         let a = &self.lines[lin as usize];
         let b = &self.lines[lout as usize];
         let (r1, r2) = (a.row, b.row);
@@ -452,8 +447,6 @@ impl<const D: usize> Clipper<D> {
         let mut vert = Vert {
             lam: [0.0; 3],
             err: f64::INFINITY,
-            r2: 0.0,
-            q: 0.0,
             lin,
             lout,
         };
@@ -468,21 +461,7 @@ impl<const D: usize> Clipper<D> {
             vert.lam = exact_vertex(&self.lines, self.gi, lin, lout);
             vert.err = 16.0 * EPS;
         }
-        let (r2, q) = self.distances(tri, &vert.lam);
-        vert.r2 = r2;
-        vert.q = q;
-        let _ = seeds;
         vert
-    }
-
-    /// `(‖x − p_i‖², Σ λ_v ĝ_i(v))` at barycentric point `lam`.
-    #[inline]
-    fn distances(&self, tri: &Tri<'_, D>, lam: &[f64; 3]) -> (f64, f64) {
-        let g = self.gi;
-        let q = lam[0] * g[0] + lam[1] * g[1] + lam[2] * g[2];
-        let e = tri.edge2;
-        let r2 = q - (lam[1] * lam[2] * e[0] + lam[2] * lam[0] * e[1] + lam[0] * lam[1] * e[2]);
-        (if r2 > 0.0 { r2 } else { 0.0 }, q.abs())
     }
 }
 

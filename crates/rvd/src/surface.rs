@@ -16,9 +16,8 @@ use crate::{MAX_COORDINATE, Point, RvdError};
 pub struct Surface<const D: usize> {
     points: Vec<Point<D>>,
     triangles: Vec<[u32; 3]>,
-    /// Per triangle: its area in `R^D`, then the squared lengths of the edges opposite
-    /// corners 0, 1, 2.
-    metrics: Vec<[f64; 4]>,
+    /// Per triangle: its area in `R^D`.
+    areas: Vec<f64>,
 }
 
 impl<const D: usize> Surface<D> {
@@ -37,22 +36,17 @@ impl<const D: usize> Surface<D> {
                 return Err(RvdError::BadTriangle { triangle, vertex });
             }
         }
-        let metrics = triangles
+        let areas = triangles
             .iter()
             .map(|&[a, b, c]| {
                 let [a, b, c] = [a, b, c].map(|v| &points[v as usize]);
-                [
-                    simplex_area(a, b, c),
-                    squared_distance(b, c),
-                    squared_distance(c, a),
-                    squared_distance(a, b),
-                ]
+                simplex_area(a, b, c)
             })
             .collect();
         Ok(Self {
             points,
             triangles,
-            metrics,
+            areas,
         })
     }
 
@@ -73,17 +67,13 @@ impl<const D: usize> Surface<D> {
 
     /// Area of triangle `t` measured in `R^D`.
     pub fn triangle_area(&self, t: usize) -> f64 {
-        self.metrics[t][0]
+        self.areas[t]
     }
 
     /// Total area in `R^D`, summed in triangle order. The cell masses of a diagram sum to it
     /// (the partition identity).
     pub fn area(&self) -> f64 {
-        self.metrics.iter().map(|m| m[0]).sum()
-    }
-
-    pub(crate) fn metrics(&self, t: usize) -> &[f64; 4] {
-        &self.metrics[t]
+        self.areas.iter().sum()
     }
 }
 
