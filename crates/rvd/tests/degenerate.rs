@@ -193,3 +193,19 @@ fn many_cells_in_one_triangle() {
     }
     check("fan around one seed", &mesh, &fan);
 }
+
+#[test]
+fn empty_surface_gives_empty_cells() {
+    let surface = Surface::<3>::try_new(Vec::new(), Vec::new()).unwrap();
+    let rvd = RestrictedVoronoi::new(
+        &surface,
+        &[[0.0; 3], [1.0, 0.0, 0.0]],
+        &RvdConfig::default(),
+    )
+    .unwrap();
+    let cvt = rvd.cvt();
+    assert!(cvt.cells.iter().all(|c| c.mass == 0.0));
+    assert_eq!(cvt.centroids[1], [1.0, 0.0, 0.0]);
+    let comb = rvd.diagram().combinatorics();
+    assert!(comb.components.is_empty() && comb.edges.is_empty() && comb.dual_triangles.is_empty());
+}
