@@ -14,8 +14,10 @@ mod bench;
 mod check_gltf;
 mod plot;
 mod remesh;
+mod render;
 mod run;
 mod scenario;
+mod validate;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -27,6 +29,12 @@ commands:
       run a scenario of fixtures/scenarios (enright, curl-noise, rotation, ...) or a RON file;
       writes DIR (default out/<scenario>/): sequence.glb, frames/, metrics.csv,
       volume.svg, volume.png, summary.json
+  validate [--quick] [--out DIR] [--only NAME,...]
+      run the validation suite (Enright isotropic with and without volume optimisation,
+      Enright anisotropic, both curl-noise flows, rigid rotation) against thresholds, checking
+      every frame for manifoldness and self-intersections; writes DIR (default
+      out/validate/): report.md, a folder of metrics and plots per case, the Enright render
+      strip. --quick runs coarse, short versions (CI) judged on the invariants only
   check-gltf DIR
       validate every .glb under DIR with the Khronos glTF-Validator (installed on first use
       into tools/gltf-validator/node_modules); fails on any error or warning
@@ -139,6 +147,7 @@ fn main() -> ExitCode {
         }),
         "bench" => Args::parse(rest, &[]).and_then(|args| bench::command(&args)),
         "remesh" => Args::parse(rest, &[]).and_then(|args| remesh::command(&args)),
+        "validate" => Args::parse(rest, &["quick"]).and_then(|args| validate::command(&args)),
         "generate" => Args::parse(rest, &[]).and_then(|args| {
             args.only(&[])?;
             let [Some(spec), Some(out)] = [0, 1].map(|k| args.positional.get(k)) else {

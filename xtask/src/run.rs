@@ -90,7 +90,10 @@ impl MetricsRow {
             volume_advected: report.volumes.advected,
             volume_remeshed: report.volumes.remeshed,
             rvd_evaluations: report.remesh.as_ref().map_or(0, |r| r.cvt.rvd_evaluations),
-            seeds_inserted: report.remesh.as_ref().map_or(0, |r| r.conformation.inserted.total()),
+            seeds_inserted: report
+                .remesh
+                .as_ref()
+                .map_or(0, |r| r.conformation.inserted.total()),
         }
     }
 
@@ -204,48 +207,35 @@ pub fn command(args: &Args) -> Result<(), String> {
     Ok(())
 }
 
-/// Runs `scenario` (read from `path`) and writes every output into `out`.
-pub fn run_scenario(
+/// The outcome of [`simulate`].
+pub struct Simulation {
+    /// One row per state, the initial one first.
+    pub rows: Vec<MetricsRow>,
+    /// The initial surface.
+    pub initial_surface: TriMesh,
+    /// Polyhedral volume of the initial surface.
+    pub initial_volume: f64,
+    /// Wall time inside tracker steps, in seconds.
+    pub step_seconds: f64,
+}
+
+/// Runs `scenario` (read from `path`) step by step with a progress bar, calling `observe`
+/// with the initial surface and after every step.
+pub fn simulate(
     scenario: &Scenario,
     path: &Path,
-    out: &Path,
     quiet: bool,
-) -> Result<RunSummary, String> {
-    let started = Instant::now();
+    mut observe: impl FnMut(&TriMesh, &MetricsRow, bool) -> Result<(), String>,
+) -> Result<Simulation, String> {
     let surface = scenario.initial_surface(path).map_err(|e| e.to_string())?;
     let field = scenario
         .field
         .build()
         .map_err(|e| format!("{}: field: {e}", path.display()))?;
     let mut tracker =
-        FrontTracker::new(surface, scenario.tracker.clone()).map_err(|e| e.to_string())?;
-    let frames_dir = out.join("frames");
-    std::fs::create_dir_all(&frames_dir).map_err(|e| format!("{}: {e}", frames_dir.display()))?;
-
+        FrontTracker::new(surface.clone(), scenario.tracker.clone()).map_err(|e| e.to_string())?;
     let mut rows = vec![MetricsRow::initial(tracker.surface(), scenario.start_time)];
-    let gltf_config = GltfConfig {
-        name: scenario.name.clone(),
-        ..GltfConfig::default()
-    };
-    let mut sequence = GltfSequenceWriter::new(gltf_config.clone()).map_err(|e| e.to_string())?;
-    let mut frames = 0;
-    let mut write_frame = |mesh: &TriMesh,
-                           row: &MetricsRow,
-                           sequence: &mut GltfSequenceWriter|
-     -> Result<(), String> {
-        let info = FrameInfo::new(row.step, row.time)
-            .with_extra("volume_change_pct", row.volume_change_pct)
-            .with_extra("vertices", row.vertices as u64);
-        let file = frames_dir.join(format!("frame_{:04}.glb", row.step));
-        write_frame_glb(&file, mesh, &info, &gltf_config).map_err(|e| e.to_string())?;
-        sequence.push_frame(mesh, info).map_err(|e| e.to_string())?;
-        frames += 1;
-        Ok(())
-    };
-    let every = scenario.output.frame_every;
-    if every > 0 {
-        write_frame(tracker.surface(), &rows[0], &mut sequence)?;
-    }
+    observe(tracker.surface(), &rows[0], false)?;
 
     let bar = if quiet {
         ProgressBar::hidden()
@@ -269,29 +259,67 @@ pub fn run_scenario(
             .map_err(|e| e.to_string())?;
         step_seconds += report.timings.total();
         let row = MetricsRow::from_report(&report);
-        let last = k + 1 == scenario.steps;
-        if every > 0 && (report.step % every == 0 || last) {
-            write_frame(tracker.surface(), &row, &mut sequence)?;
-        }
-        bar.set_message(format!("t={:.3} V{:+.3}%", row.time, row.volume_change_pct));
+        observe(tracker.surface(), &row, k + 1 == scenario.steps)?;
+        bar.set_message(format!(
+            "t={:.3} V{:+.4}% {} vertices",
+            row.time, row.volume_change_pct, row.vertices
+        ));
         bar.inc(1);
         rows.push(row);
     }
     bar.finish_and_clear();
+    Ok(Simulation {
+        rows,
+        initial_surface: surface,
+        initial_volume: tracker.initial_volume(),
+        step_seconds,
+    })
+}
 
+/// Runs `scenario` (read from `path`) and writes every output into `out`.
+pub fn run_scenario(
+    scenario: &Scenario,
+    path: &Path,
+    out: &Path,
+    quiet: bool,
+) -> Result<RunSummary, String> {
+    let started = Instant::now();
+    let frames_dir = out.join("frames");
+    std::fs::create_dir_all(&frames_dir).map_err(|e| format!("{}: {e}", frames_dir.display()))?;
+    let gltf_config = GltfConfig {
+        name: scenario.name.clone(),
+        ..GltfConfig::default()
+    };
+    let mut sequence = GltfSequenceWriter::new(gltf_config.clone()).map_err(|e| e.to_string())?;
+    let mut frames = 0;
+    let every = scenario.output.frame_every;
+    let simulation = simulate(scenario, path, quiet, |mesh, row, last| {
+        if every == 0 || (row.step % every != 0 && !last) {
+            return Ok(());
+        }
+        let info = FrameInfo::new(row.step, row.time)
+            .with_extra("volume_change_pct", row.volume_change_pct)
+            .with_extra("vertices", row.vertices as u64);
+        let file = frames_dir.join(format!("frame_{:04}.glb", row.step));
+        write_frame_glb(&file, mesh, &info, &gltf_config).map_err(|e| e.to_string())?;
+        sequence.push_frame(mesh, info).map_err(|e| e.to_string())?;
+        frames += 1;
+        Ok(())
+    })?;
     if every > 0 {
         sequence
             .finish(out.join("sequence.glb"))
             .map_err(|e| e.to_string())?;
     }
-    write_metrics(out, &rows)?;
-    write_volume_plot(out, scenario, &rows)?;
+    let rows = &simulation.rows;
+    write_metrics(out, rows)?;
+    write_volume_plot(out, scenario, rows)?;
 
     let summary = RunSummary {
         scenario: scenario.name.clone(),
         steps: scenario.steps,
         final_time: rows.last().map_or(scenario.start_time, |r| r.time),
-        initial_volume: tracker.initial_volume(),
+        initial_volume: simulation.initial_volume,
         final_volume_change_pct: rows.last().map_or(0.0, |r| r.volume_change_pct),
         min_volume_change_pct: rows
             .iter()
@@ -312,7 +340,7 @@ pub fn run_scenario(
             .map(|r| r.quality.mean_radius_ratio)
             .fold(f64::INFINITY, f64::min),
         wall_seconds: started.elapsed().as_secs_f64(),
-        step_seconds,
+        step_seconds: simulation.step_seconds,
         threads: rayon::current_num_threads(),
         frames,
     };
@@ -322,7 +350,7 @@ pub fn run_scenario(
     Ok(summary)
 }
 
-fn write_metrics(out: &Path, rows: &[MetricsRow]) -> Result<(), String> {
+pub fn write_metrics(out: &Path, rows: &[MetricsRow]) -> Result<(), String> {
     let mut csv = String::with_capacity(128 * (rows.len() + 1));
     csv.push_str(CSV_HEADER);
     csv.push('\n');

@@ -24,7 +24,10 @@ pub struct TrackerConfig {
 
 impl Default for TrackerConfig {
     fn default() -> Self {
-        Self { integrator: Integrator::Rk4, remeshing: Some(RemeshingConfig::default()) }
+        Self {
+            integrator: Integrator::Rk4,
+            remeshing: Some(RemeshingConfig::default()),
+        }
     }
 }
 
@@ -44,6 +47,10 @@ pub struct RemeshingConfig {
     /// When to check the new surface's invariants (closed, oriented, manifold) beyond what
     /// the dual construction guarantees by itself (default: in debug builds).
     pub invariant_checks: InvariantChecks,
+    /// A step whose sampling asks for more seeds than this fails with
+    /// [`crate::TrackerError::TooManySeeds`] instead of exhausting memory (a time step far
+    /// too large for the mesh doubles the sampling at every step). Default 4,000,000.
+    pub max_seeds: usize,
 }
 
 impl Default for RemeshingConfig {
@@ -57,6 +64,7 @@ impl Default for RemeshingConfig {
             remesh,
             volume: Some(VolumeConfig::default()),
             invariant_checks: InvariantChecks::DebugBuilds,
+            max_seeds: 4_000_000,
         }
     }
 }

@@ -14,22 +14,13 @@ use meniscus_topology::{ConformationConfig, DualError, FixReport, conform, dual_
 use serde::{Deserialize, Serialize};
 
 /// Parameters of one remeshing.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RemeshConfig {
     /// The CVT optimisation (iterations, isotropic or anisotropic, density).
     pub cvt: CvtConfig,
     /// The budget of the ball-property repair.
     pub conformation: ConformationConfig,
-}
-
-impl Default for RemeshConfig {
-    fn default() -> Self {
-        Self {
-            cvt: CvtConfig::default(),
-            conformation: ConformationConfig::default(),
-        }
-    }
 }
 
 /// Wall time of each remeshing phase, in seconds.

@@ -20,7 +20,10 @@ pub struct EdgeBounds {
 
 impl Default for EdgeBounds {
     fn default() -> Self {
-        Self { min_factor: 0.5, max_factor: 1.5 }
+        Self {
+            min_factor: 0.5,
+            max_factor: 1.5,
+        }
     }
 }
 
@@ -50,7 +53,10 @@ pub fn adaptive_samples(
     let positions = surface.positions();
     let mut removed = vec![false; positions.len()];
     let mut midpoints = Vec::new();
-    let mut report = SamplingReport { vertices: positions.len(), ..SamplingReport::default() };
+    let mut report = SamplingReport {
+        vertices: positions.len(),
+        ..SamplingReport::default()
+    };
     for &[a, b] in adjacency.edges() {
         let (pa, pb) = (positions[a as usize], positions[b as usize]);
         let length = pa.distance(pb);
@@ -64,8 +70,12 @@ pub fn adaptive_samples(
             midpoints.push((pa + pb) * 0.5);
         }
     }
-    let mut seeds: Vec<DVec3> =
-        positions.iter().zip(&removed).filter(|(_, gone)| !**gone).map(|(p, _)| *p).collect();
+    let mut seeds: Vec<DVec3> = positions
+        .iter()
+        .zip(&removed)
+        .filter(|(_, gone)| !**gone)
+        .map(|(p, _)| *p)
+        .collect();
     report.removed_vertices = positions.len() - seeds.len();
     seeds.extend(midpoints);
     report.seeds = seeds.len();

@@ -61,6 +61,16 @@ pub enum TrackerError {
         /// Why.
         error: MeshError,
     },
+    /// The adaptive sampling of step `step` asked for more seeds than
+    /// [`crate::RemeshingConfig::max_seeds`] (the time step is too large for the mesh).
+    TooManySeeds {
+        /// The step being taken.
+        step: u64,
+        /// Seeds asked for.
+        seeds: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// Remeshing failed during step `step`.
     Remesh {
         /// The step being taken.
@@ -93,18 +103,37 @@ impl fmt::Display for TrackerError {
                 f,
                 "the initial surface encloses a non-positive volume ({volume:e}); is it inside out?"
             ),
-            TrackerError::InvalidConfig { field, expected } => write!(f, "configuration: {field} must be {expected}"),
+            TrackerError::InvalidConfig { field, expected } => {
+                write!(f, "configuration: {field} must be {expected}")
+            }
             TrackerError::InvalidTime { t, dt } => {
-                write!(f, "invalid time {t} or time step {dt} (need finite t and finite dt > 0)")
+                write!(
+                    f,
+                    "invalid time {t} or time step {dt} (need finite t and finite dt > 0)"
+                )
             }
             TrackerError::Advection { step, message } => write!(f, "step {step}: {message}"),
             TrackerError::NonFiniteVelocity { step, vertex } => {
-                write!(f, "non-finite velocity at vertex {vertex} during step {step}")
+                write!(
+                    f,
+                    "non-finite velocity at vertex {vertex} during step {step}"
+                )
             }
-            TrackerError::Sampling { step, error } => write!(f, "step {step}: sampling the advected surface: {error}"),
+            TrackerError::Sampling { step, error } => {
+                write!(f, "step {step}: sampling the advected surface: {error}")
+            }
+            TrackerError::TooManySeeds { step, seeds, limit } => write!(
+                f,
+                "step {step}: the sampling asks for {seeds} seeds, more than the limit of {limit} \
+                 (is the time step too large for the mesh?)"
+            ),
             TrackerError::Remesh { step, error } => write!(f, "step {step}: remeshing: {error}"),
-            TrackerError::Volume { step, error } => write!(f, "step {step}: volume optimisation: {error}"),
-            TrackerError::BrokenInvariant { step, error } => write!(f, "after step {step}: {error}"),
+            TrackerError::Volume { step, error } => {
+                write!(f, "step {step}: volume optimisation: {error}")
+            }
+            TrackerError::BrokenInvariant { step, error } => {
+                write!(f, "after step {step}: {error}")
+            }
         }
     }
 }
@@ -127,10 +156,14 @@ impl FrontTracker {
     /// positive volume (outward-facing triangles). The edge-length band of the remeshing is
     /// fixed here, from `surface`'s mean edge length.
     pub fn new(surface: TriMesh, config: TrackerConfig) -> Result<Self, TrackerError> {
-        surface.validate(Openness::Closed).map_err(TrackerError::InvalidSurface)?;
+        surface
+            .validate(Openness::Closed)
+            .map_err(TrackerError::InvalidSurface)?;
         let initial_volume = surface.signed_volume();
         if initial_volume.is_nan() || initial_volume <= 0.0 {
-            return Err(TrackerError::NonPositiveVolume { volume: initial_volume });
+            return Err(TrackerError::NonPositiveVolume {
+                volume: initial_volume,
+            });
         }
         if let Some(remeshing) = &config.remeshing {
             let b = remeshing.edge_bounds;
@@ -142,7 +175,13 @@ impl FrontTracker {
             }
         }
         let reference_edge = surface.mean_edge_length();
-        Ok(Self { surface, config, initial_volume, reference_edge, steps_taken: 0 })
+        Ok(Self {
+            surface,
+            config,
+            initial_volume,
+            reference_edge,
+            steps_taken: 0,
+        })
     }
 
     /// The current surface.
@@ -174,7 +213,12 @@ impl FrontTracker {
     /// configured).
     ///
     /// On error the surface is left as it was before the call.
-    pub fn step(&mut self, field: &dyn VelocityField, t: f64, dt: f64) -> Result<StepReport, TrackerError> {
+    pub fn step(
+        &mut self,
+        field: &dyn VelocityField,
+        t: f64,
+        dt: f64,
+    ) -> Result<StepReport, TrackerError> {
         if !t.is_finite() || !dt.is_finite() || dt <= 0.0 {
             return Err(TrackerError::InvalidTime { t, dt });
         }
@@ -185,8 +229,14 @@ impl FrontTracker {
         let started = Instant::now();
         let mut positions = self.surface.positions().to_vec();
         advect(&mut positions, field, self.config.integrator, t, dt).map_err(|e| match e {
-            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity { step, vertex: index },
-            other => TrackerError::Advection { step, message: other.to_string() },
+            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity {
+                step,
+                vertex: index,
+            },
+            other => TrackerError::Advection {
+                step,
+                message: other.to_string(),
+            },
         })?;
         let advected = TriMesh::new_unchecked(positions, self.surface.triangles().to_vec());
         timings.advect = started.elapsed().as_secs_f64();
@@ -206,6 +256,13 @@ impl FrontTracker {
                 );
                 let (seeds, sampled) = adaptive_samples(&advected, min_len, max_len)
                     .map_err(|error| TrackerError::Sampling { step, error })?;
+                if seeds.len() > config.max_seeds {
+                    return Err(TrackerError::TooManySeeds {
+                        step,
+                        seeds: seeds.len(),
+                        limit: config.max_seeds,
+                    });
+                }
                 sampling = Some(sampled);
                 timings.sampling = started.elapsed().as_secs_f64();
 
@@ -222,9 +279,13 @@ impl FrontTracker {
                     None => remeshed.mesh,
                     Some(volume_config) => {
                         let started = Instant::now();
-                        let (optimised, report) =
-                            optimise_volume(&remeshed.mesh, &advected, &remeshed.seeds, volume_config)
-                                .map_err(|error| TrackerError::Volume { step, error })?;
+                        let (optimised, report) = optimise_volume(
+                            &remeshed.mesh,
+                            &advected,
+                            &remeshed.seeds,
+                            volume_config,
+                        )
+                        .map_err(|error| TrackerError::Volume { step, error })?;
                         timings.volume = started.elapsed().as_secs_f64();
                         volume_report = Some(report);
                         optimised
@@ -234,9 +295,14 @@ impl FrontTracker {
         };
 
         let started = Instant::now();
-        let check = self.config.remeshing.as_ref().is_some_and(|c| c.invariant_checks.enabled());
+        let check = self
+            .config
+            .remeshing
+            .as_ref()
+            .is_some_and(|c| c.invariant_checks.enabled());
         if check {
-            next.validate(Openness::Closed).map_err(|error| TrackerError::BrokenInvariant { step, error })?;
+            next.validate(Openness::Closed)
+                .map_err(|error| TrackerError::BrokenInvariant { step, error })?;
         }
         let volume = next.signed_volume();
         let quality = QualityReport::of(&next);

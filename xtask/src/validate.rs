@@ -1,0 +1,535 @@
+//! `cargo xtask validate [--quick]`: the standard benchmarks (Enright isotropic with and
+//! without volume optimisation, Enright anisotropic, both curl-noise flows, rigid rotation)
+//! run against thresholds, with every frame checked for closedness, orientation,
+//! manifoldness and self-intersections. Writes `out/validate/report.md` with a table per
+//! scenario, plots of volume, vertex count and quality over time, and a render strip of the
+//! Enright surface like Fig. 1 of Lopez & Lévy 2012.
+//!
+//! `--quick` runs coarse, short versions (for CI): only the invariants and completion are
+//! judged then, since the accuracy thresholds are stated for the full resolution.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use glam::DVec3;
+use meniscus_cvt::Dimension;
+use meniscus_mesh::generators::icosphere_with_edge;
+use meniscus_mesh::{Openness, TriMesh};
+use meniscus_pipeline::measure::hausdorff_distance;
+use meniscus_topology::self_intersections;
+
+use crate::plot::{Panel, Series, write_figure};
+use crate::render::{Camera, Fit, RenderStyle, View, render_strip};
+use crate::run::{MetricsRow, load_reference, simulate, write_metrics};
+use crate::scenario::{Scenario, SurfaceSpec};
+use crate::{Args, workspace_root};
+
+/// Steps of the seed paper's Fig. 1, for the Enright render strip (at dt = 0.01).
+const STRIP_STEPS: [u64; 9] = [0, 50, 75, 100, 150, 200, 225, 250, 300];
+
+/// Acceptance thresholds of the full Enright run (issue 5; DESIGN.md section 7).
+const ENRIGHT_MAX_VOLUME_CHANGE_PCT: f64 = 0.05;
+const ENRIGHT_MAX_SHAPE_ERROR: f64 = 0.005;
+const MIN_ANGLE_DEG: f64 = 30.0;
+const MIN_MEAN_RADIUS_RATIO: f64 = 0.95;
+
+/// How a case departs from its scenario file.
+#[derive(Clone, Copy, PartialEq)]
+enum Variant {
+    /// The scenario as written (isotropic, volume optimisation on).
+    AsWritten,
+    /// Without local volume optimisation.
+    NoVolumeOptimisation,
+    /// Anisotropic CVT (6-D, s = 0.04 × the bounding-box diagonal).
+    Anisotropic,
+}
+
+/// What a case is judged on beyond the invariants.
+#[derive(Clone, Copy, PartialEq)]
+enum Judged {
+    /// Invariants only (figures reported).
+    InvariantsOnly,
+    /// Enright's accuracy and quality thresholds.
+    EnrightAccuracy,
+}
+
+struct Case {
+    name: &'static str,
+    scenario: &'static str,
+    variant: Variant,
+    judged: Judged,
+    reference: Option<&'static str>,
+}
+
+const CASES: [Case; 6] = [
+    Case {
+        name: "enright",
+        scenario: "enright",
+        variant: Variant::AsWritten,
+        judged: Judged::EnrightAccuracy,
+        reference: Some("eltopo_enright.csv"),
+    },
+    Case {
+        name: "enright-no-volume-opt",
+        scenario: "enright",
+        variant: Variant::NoVolumeOptimisation,
+        judged: Judged::InvariantsOnly,
+        reference: Some("eltopo_enright.csv"),
+    },
+    Case {
+        name: "enright-anisotropic",
+        scenario: "enright",
+        variant: Variant::Anisotropic,
+        judged: Judged::InvariantsOnly,
+        reference: None,
+    },
+    Case {
+        name: "curl-noise",
+        scenario: "curl-noise",
+        variant: Variant::AsWritten,
+        judged: Judged::InvariantsOnly,
+        reference: Some("eltopo_curlnoise.csv"),
+    },
+    Case {
+        name: "curl-noise-3d",
+        scenario: "curl-noise-3d",
+        variant: Variant::AsWritten,
+        judged: Judged::InvariantsOnly,
+        reference: None,
+    },
+    Case {
+        name: "rotation",
+        scenario: "rotation",
+        variant: Variant::AsWritten,
+        judged: Judged::InvariantsOnly,
+        reference: None,
+    },
+];
+
+/// One pass/fail line of the report.
+struct Check {
+    what: String,
+    passed: bool,
+}
+
+/// The figures of one case.
+struct Outcome {
+    name: &'static str,
+    scenario: Scenario,
+    rows: Vec<MetricsRow>,
+    checks: Vec<Check>,
+    shape_error: Option<f64>,
+    invariant_failures: Vec<String>,
+    strip: Vec<(String, TriMesh)>,
+    wall_seconds: f64,
+}
+
+/// Entry point of `cargo xtask validate`.
+pub fn command(args: &Args) -> Result<(), String> {
+    args.only(&["quick", "out", "only"])?;
+    let quick = args.flag("quick");
+    let out = args
+        .value("out")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("out/validate"));
+    let only = args.value("only");
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut outcomes = Vec::new();
+    for case in CASES
+        .iter()
+        .filter(|c| only.is_none_or(|o| o.split(',').any(|n| n == c.name)))
+    {
+        println!(
+            "validate: {} ({})",
+            case.name,
+            if quick { "quick" } else { "full" }
+        );
+        let outcome = run_case(case, quick, &out)?;
+        for check in &outcome.checks {
+            println!(
+                "  [{}] {}",
+                if check.passed { "pass" } else { "FAIL" },
+                check.what
+            );
+        }
+        outcomes.push(outcome);
+    }
+    let report = write_report(&out, &outcomes, quick)?;
+    let failed: usize = outcomes
+        .iter()
+        .map(|o| o.checks.iter().filter(|c| !c.passed).count())
+        .sum();
+    println!("wrote {}", report.display());
+    if failed > 0 {
+        return Err(format!(
+            "{failed} check(s) failed; see {}",
+            report.display()
+        ));
+    }
+    println!("validate: all checks passed");
+    Ok(())
+}
+
+fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
+    let path = workspace_root()
+        .join("fixtures/scenarios")
+        .join(format!("{}.ron", case.scenario));
+    let mut scenario = Scenario::load(&path).map_err(|e| e.to_string())?;
+    scenario.name = case.name.to_string();
+    scenario.reference = case.reference.map(str::to_string);
+    apply_variant(&mut scenario, case.variant)?;
+    if quick {
+        make_quick(&mut scenario);
+    }
+    let strip_times: Vec<f64> = STRIP_STEPS.iter().map(|&s| s as f64 * 0.01).collect();
+    let want_strip = case.scenario == "enright" && case.variant != Variant::NoVolumeOptimisation;
+
+    let started = Instant::now();
+    let mut invariant_failures = Vec::new();
+    let mut strip = Vec::new();
+    let mut final_mesh = None;
+    let simulation = simulate(&scenario, &path, true, |mesh, row, last| {
+        if last {
+            final_mesh = Some(mesh.clone());
+        }
+        if let Err(e) = mesh.validate(Openness::Closed) {
+            invariant_failures.push(format!("step {}: {e}", row.step));
+        }
+        let intersections = self_intersections(mesh);
+        if !intersections.is_clean() {
+            invariant_failures.push(format!(
+                "step {}: {} intersecting triangle pair(s), {} degenerate triangle(s)",
+                row.step,
+                intersections.pairs.len(),
+                intersections.degenerate.len()
+            ));
+        }
+        if want_strip
+            && strip_times
+                .iter()
+                .any(|&t| (t - row.time).abs() < 0.5 * scenario.dt)
+        {
+            strip.push((
+                format!("step {}, t = {:.2}", row.step, row.time),
+                mesh.clone(),
+            ));
+        }
+        Ok(())
+    });
+    let wall_seconds = started.elapsed().as_secs_f64();
+    let case_dir = out.join(case.name);
+    std::fs::create_dir_all(&case_dir).map_err(|e| format!("{}: {e}", case_dir.display()))?;
+    let simulation = match simulation {
+        Ok(s) => s,
+        Err(e) => {
+            return Ok(Outcome {
+                name: case.name,
+                scenario,
+                rows: Vec::new(),
+                checks: vec![Check {
+                    what: format!("the run completes ({e})"),
+                    passed: false,
+                }],
+                shape_error: None,
+                invariant_failures,
+                strip,
+                wall_seconds,
+            });
+        }
+    };
+    write_metrics(&case_dir, &simulation.rows)?;
+    write_case_plots(&case_dir, &scenario, &simulation.rows)?;
+
+    // The flows return every point at the end of the full run only.
+    let shape_error = if quick {
+        None
+    } else {
+        shape_error(&scenario, &simulation.initial_surface, final_mesh.as_ref())
+    };
+    let mut checks = vec![
+        Check {
+            what: format!("the run completes ({} steps)", scenario.steps),
+            passed: true,
+        },
+        Check {
+            what: format!(
+                "every frame closed, oriented, manifold and free of self-intersections ({} failure(s))",
+                invariant_failures.len()
+            ),
+            passed: invariant_failures.is_empty(),
+        },
+    ];
+    if case.judged == Judged::EnrightAccuracy && !quick {
+        let half = change_near(&simulation.rows, 1.5).abs();
+        let end = change_near(&simulation.rows, 3.0).abs();
+        checks.push(Check {
+            what: format!(
+                "|dV|/V0 at t = 1.5 is {half:.4} % (below {ENRIGHT_MAX_VOLUME_CHANGE_PCT} %)"
+            ),
+            passed: half < ENRIGHT_MAX_VOLUME_CHANGE_PCT,
+        });
+        checks.push(Check {
+            what: format!(
+                "|dV|/V0 at t = 3 is {end:.4} % (below {ENRIGHT_MAX_VOLUME_CHANGE_PCT} %)"
+            ),
+            passed: end < ENRIGHT_MAX_VOLUME_CHANGE_PCT,
+        });
+        if let Some(e) = shape_error {
+            checks.push(Check {
+                what: format!(
+                    "shape error at t = 3 is {:.3} % of r (below {} %)",
+                    100.0 * e,
+                    100.0 * ENRIGHT_MAX_SHAPE_ERROR
+                ),
+                passed: e < ENRIGHT_MAX_SHAPE_ERROR,
+            });
+        }
+        let min_angle = fold(&simulation.rows, |r| r.quality.min_angle_deg, f64::min);
+        let min_mean_rr = fold(&simulation.rows, |r| r.quality.mean_radius_ratio, f64::min);
+        checks.push(Check {
+            what: format!(
+                "minimum angle over all steps {min_angle:.2} deg (at least {MIN_ANGLE_DEG})"
+            ),
+            passed: min_angle >= MIN_ANGLE_DEG,
+        });
+        checks.push(Check {
+            what: format!("mean radius ratio over all steps at least {min_mean_rr:.4} (at least {MIN_MEAN_RADIUS_RATIO})"),
+            passed: min_mean_rr >= MIN_MEAN_RADIUS_RATIO,
+        });
+    }
+    let strip = if want_strip { strip } else { Vec::new() };
+    Ok(Outcome {
+        name: case.name,
+        scenario,
+        rows: simulation.rows,
+        checks,
+        shape_error,
+        invariant_failures,
+        strip,
+        wall_seconds,
+    })
+}
+
+fn apply_variant(scenario: &mut Scenario, variant: Variant) -> Result<(), String> {
+    let remeshing = scenario.tracker.remeshing.as_mut();
+    match (variant, remeshing) {
+        (Variant::AsWritten, _) => {}
+        (Variant::NoVolumeOptimisation, Some(r)) => r.volume = None,
+        (Variant::Anisotropic, Some(r)) => {
+            r.remesh.cvt.dimension = Dimension::Anisotropic { factor: 0.04 }
+        }
+        (_, None) => return Err(format!("{}: the variant needs remeshing on", scenario.name)),
+    }
+    Ok(())
+}
+
+/// Coarser and shorter: twice the edge length, the same time step, the first steps only.
+fn make_quick(scenario: &mut Scenario) {
+    const QUICK_STEPS: u64 = 40;
+    match &mut scenario.surface {
+        SurfaceSpec::Sphere { mean_edge, .. } => *mean_edge *= 2.0,
+        SurfaceSpec::Torus(params) => params.target_edge *= 2.0,
+        _ => {}
+    }
+    scenario.steps = scenario.steps.min(QUICK_STEPS);
+}
+
+/// Symmetric Hausdorff distance at the last step to the exact initial shape, relative to its
+/// radius: the flows of Enright and the rotation return every point to where it started.
+fn shape_error(scenario: &Scenario, initial: &TriMesh, last: Option<&TriMesh>) -> Option<f64> {
+    let last = last?;
+    let (reference, scale) = match &scenario.surface {
+        // The exact sphere, approximated by a geodesic sphere far finer than the mesh.
+        SurfaceSpec::Sphere {
+            center,
+            radius,
+            mean_edge,
+        } => {
+            let c = DVec3::new(center.0, center.1, center.2);
+            (icosphere_with_edge(c, *radius, mean_edge / 8.0), *radius)
+        }
+        SurfaceSpec::Torus(params) => (initial.clone(), params.minor_radius),
+        _ => return None,
+    };
+    hausdorff_distance(last, &reference).ok().map(|d| d / scale)
+}
+
+fn change_near(rows: &[MetricsRow], time: f64) -> f64 {
+    rows.iter()
+        .min_by(|a, b| (a.time - time).abs().total_cmp(&(b.time - time).abs()))
+        .map_or(f64::NAN, |r| r.volume_change_pct)
+}
+
+fn fold(rows: &[MetricsRow], value: impl Fn(&MetricsRow) -> f64, pick: fn(f64, f64) -> f64) -> f64 {
+    rows.iter().map(value).reduce(pick).unwrap_or(f64::NAN)
+}
+
+fn write_case_plots(dir: &Path, scenario: &Scenario, rows: &[MetricsRow]) -> Result<(), String> {
+    let series = |label: &str, f: &dyn Fn(&MetricsRow) -> f64| Series {
+        label: label.into(),
+        points: rows.iter().map(|r| (r.time, f(r))).collect(),
+    };
+    let mut volume = vec![series("meniscus", &|r| r.volume_change_pct)];
+    let mut vertices = vec![series("meniscus", &|r| r.vertices as f64)];
+    if let Some(reference) = scenario.reference.as_deref().and_then(load_reference) {
+        volume.push(Series {
+            label: "El Topo".into(),
+            points: reference.volume_change_pct,
+        });
+        vertices.push(Series {
+            label: "El Topo".into(),
+            points: reference.vertices,
+        });
+    }
+    let panels = [
+        Panel {
+            title: format!("{}: volume change", scenario.name),
+            x_label: "time".into(),
+            y_label: "volume change (%)".into(),
+            series: volume,
+        },
+        Panel {
+            title: format!("{}: vertex count", scenario.name),
+            x_label: "time".into(),
+            y_label: "vertices".into(),
+            series: vertices,
+        },
+        Panel {
+            title: format!("{}: quality", scenario.name),
+            x_label: "time".into(),
+            y_label: "degrees, or ratio x 100".into(),
+            series: vec![
+                series("min angle (deg)", &|r| r.quality.min_angle_deg),
+                series("mean min angle (deg)", &|r| r.quality.mean_min_angle_deg),
+                series("mean radius ratio x 100", &|r| {
+                    100.0 * r.quality.mean_radius_ratio
+                }),
+            ],
+        },
+    ];
+    write_figure(dir, "plots", &panels)
+}
+
+fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf, String> {
+    let mut md = String::new();
+    let _ = writeln!(md, "# meniscus validation report\n");
+    let _ = writeln!(
+        md,
+        "Mode: {}. Threads: {}. Produced by `cargo xtask validate{}`. Volume changes are relative to the \
+         polyhedral volume of each initial mesh; the shape error is the symmetric Hausdorff distance at the \
+         last step to the exact initial shape, relative to its radius (sphere radius; torus tube radius).\n",
+        if quick {
+            "quick (coarse, short: invariants only)"
+        } else {
+            "full"
+        },
+        rayon::current_num_threads(),
+        if quick { " --quick" } else { "" }
+    );
+    if let Some(enright) = outcomes.iter().find(|o| !o.strip.is_empty()) {
+        let frames: Vec<(String, &TriMesh)> =
+            enright.strip.iter().map(|(l, m)| (l.clone(), m)).collect();
+        let meshes: Vec<&TriMesh> = frames.iter().map(|(_, m)| *m).collect();
+        let camera =
+            Camera::fit(&meshes, &View::default(), &Fit::default()).map_err(|e| e.to_string())?;
+        let png = render_strip(&frames, &camera, (300, 300), 5, &RenderStyle::default())?;
+        meniscus_io::write_atomic(out.join("enright_strip.png"), &png)
+            .map_err(|e| e.to_string())?;
+        let _ = writeln!(
+            md,
+            "## Enright surface\n\n![Enright render strip](enright_strip.png)\n"
+        );
+    }
+    for o in outcomes {
+        let _ = writeln!(md, "## {}\n", o.name);
+        let _ = writeln!(md, "{}\n", o.scenario.description);
+        for c in &o.checks {
+            let _ = writeln!(
+                md,
+                "- **{}** {}",
+                if c.passed { "pass" } else { "FAIL" },
+                c.what
+            );
+        }
+        for f in o.invariant_failures.iter().take(5) {
+            let _ = writeln!(md, "  - {f}");
+        }
+        if o.rows.is_empty() {
+            let _ = writeln!(md);
+            continue;
+        }
+        let end_time = o.rows.last().map_or(0.0, |r| r.time);
+        let start_time = o.rows[0].time;
+        let half = 0.5 * (start_time + end_time);
+        let near = |t: f64| {
+            o.rows
+                .iter()
+                .min_by(|a, b| (a.time - t).abs().total_cmp(&(b.time - t).abs()))
+        };
+        let steps = (o.rows.len() - 1).max(1) as f64;
+        let mean = |f: &dyn Fn(&MetricsRow) -> f64| o.rows[1..].iter().map(f).sum::<f64>() / steps;
+        let _ = writeln!(md, "\n| figure | value |\n|---|---|");
+        if let (Some(h), Some(e)) = (near(half), o.rows.last()) {
+            let _ = writeln!(
+                md,
+                "| volume change at t = {:.2} | {:+.4} % |",
+                h.time, h.volume_change_pct
+            );
+            let _ = writeln!(
+                md,
+                "| volume change at t = {:.2} | {:+.4} % |",
+                e.time, e.volume_change_pct
+            );
+            let _ = writeln!(
+                md,
+                "| vertices at t = {:.2} / {:.2} / {:.2} | {} / {} / {} |",
+                start_time, h.time, e.time, o.rows[0].vertices, h.vertices, e.vertices
+            );
+        }
+        if let Some(e) = o.shape_error {
+            let _ = writeln!(
+                md,
+                "| shape error at the end | {:.4} % of the radius |",
+                100.0 * e
+            );
+        }
+        let _ = writeln!(
+            md,
+            "| min angle over all steps | {:.2} deg |",
+            fold(&o.rows, |r| r.quality.min_angle_deg, f64::min)
+        );
+        let _ = writeln!(
+            md,
+            "| lowest mean radius ratio over all steps | {:.4} |",
+            fold(&o.rows, |r| r.quality.mean_radius_ratio, f64::min)
+        );
+        let _ = writeln!(
+            md,
+            "| most negative / positive volume change | {:+.4} % / {:+.4} % |",
+            fold(&o.rows, |r| r.volume_change_pct, f64::min),
+            fold(&o.rows, |r| r.volume_change_pct, f64::max)
+        );
+        let _ = writeln!(
+            md,
+            "| time per step (ms): advect, sampling, prepare, CVT, conformation, dual, volume, measure | {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2} |",
+            1e3 * mean(&|r| r.timings.advect),
+            1e3 * mean(&|r| r.timings.sampling),
+            1e3 * mean(&|r| r.timings.prepare),
+            1e3 * mean(&|r| r.timings.cvt),
+            1e3 * mean(&|r| r.timings.conformation),
+            1e3 * mean(&|r| r.timings.dual),
+            1e3 * mean(&|r| r.timings.volume),
+            1e3 * mean(&|r| r.timings.measure),
+        );
+        let _ = writeln!(
+            md,
+            "| wall time of the case (checks included) | {:.1} s |",
+            o.wall_seconds
+        );
+        let _ = writeln!(md, "\n![{0} plots]({0}/plots.png)\n", o.name);
+    }
+    let path = out.join("report.md");
+    meniscus_io::write_atomic(&path, md.as_bytes()).map_err(|e| e.to_string())?;
+    Ok(path)
+}
