@@ -360,9 +360,14 @@ pub fn write_metrics(out: &Path, rows: &[MetricsRow]) -> Result<(), String> {
     meniscus_io::write_atomic(out.join("metrics.csv"), csv.as_bytes()).map_err(|e| e.to_string())
 }
 
+/// `volume.svg` and `volume.png`: [`volume_panels`].
+fn write_volume_plot(out: &Path, scenario: &Scenario, rows: &[MetricsRow]) -> Result<(), String> {
+    write_figure(out, "volume", &volume_panels(scenario, rows))
+}
+
 /// Volume change and vertex count over time, with El Topo's curve beside ours when the
 /// reference folder holds one for this scenario.
-fn write_volume_plot(out: &Path, scenario: &Scenario, rows: &[MetricsRow]) -> Result<(), String> {
+pub fn volume_panels(scenario: &Scenario, rows: &[MetricsRow]) -> [Panel; 2] {
     let mut volume = vec![Series {
         label: "meniscus".into(),
         points: rows.iter().map(|r| (r.time, r.volume_change_pct)).collect(),
@@ -381,7 +386,7 @@ fn write_volume_plot(out: &Path, scenario: &Scenario, rows: &[MetricsRow]) -> Re
             points: reference.vertices,
         });
     }
-    let panels = [
+    [
         Panel {
             title: format!("{}: volume change", scenario.name),
             x_label: "time".into(),
@@ -394,8 +399,7 @@ fn write_volume_plot(out: &Path, scenario: &Scenario, rows: &[MetricsRow]) -> Re
             y_label: "vertices".into(),
             series: vertices,
         },
-    ];
-    write_figure(out, "volume", &panels)
+    ]
 }
 
 /// El Topo's per-step figures: (time, volume change %) and (time, vertices).

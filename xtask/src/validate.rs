@@ -21,7 +21,7 @@ use meniscus_topology::self_intersections;
 
 use crate::plot::{Panel, Series, write_figure};
 use crate::render::{Camera, Fit, RenderStyle, View, render_strip};
-use crate::run::{MetricsRow, load_reference, simulate, write_metrics};
+use crate::run::{MetricsRow, simulate, volume_panels, write_metrics};
 use crate::scenario::{Scenario, SurfaceSpec};
 use crate::{Args, workspace_root};
 
@@ -370,45 +370,20 @@ fn write_case_plots(dir: &Path, scenario: &Scenario, rows: &[MetricsRow]) -> Res
         label: label.into(),
         points: rows.iter().map(|r| (r.time, f(r))).collect(),
     };
-    let mut volume = vec![series("meniscus", &|r| r.volume_change_pct)];
-    let mut vertices = vec![series("meniscus", &|r| r.vertices as f64)];
-    if let Some(reference) = scenario.reference.as_deref().and_then(load_reference) {
-        volume.push(Series {
-            label: "El Topo".into(),
-            points: reference.volume_change_pct,
-        });
-        vertices.push(Series {
-            label: "El Topo".into(),
-            points: reference.vertices,
-        });
-    }
-    let panels = [
-        Panel {
-            title: format!("{}: volume change", scenario.name),
-            x_label: "time".into(),
-            y_label: "volume change (%)".into(),
-            series: volume,
-        },
-        Panel {
-            title: format!("{}: vertex count", scenario.name),
-            x_label: "time".into(),
-            y_label: "vertices".into(),
-            series: vertices,
-        },
-        Panel {
-            title: format!("{}: quality", scenario.name),
-            x_label: "time".into(),
-            y_label: "degrees, or ratio x 100".into(),
-            series: vec![
-                series("min angle (deg)", &|r| r.quality.min_angle_deg),
-                series("mean min angle (deg)", &|r| r.quality.mean_min_angle_deg),
-                series("mean radius ratio x 100", &|r| {
-                    100.0 * r.quality.mean_radius_ratio
-                }),
-            ],
-        },
-    ];
-    write_figure(dir, "plots", &panels)
+    let [volume, vertices] = volume_panels(scenario, rows);
+    let quality = Panel {
+        title: format!("{}: quality", scenario.name),
+        x_label: "time".into(),
+        y_label: "degrees, or ratio x 100".into(),
+        series: vec![
+            series("min angle (deg)", &|r| r.quality.min_angle_deg),
+            series("mean min angle (deg)", &|r| r.quality.mean_min_angle_deg),
+            series("mean radius ratio x 100", &|r| {
+                100.0 * r.quality.mean_radius_ratio
+            }),
+        ],
+    };
+    write_figure(dir, "plots", &[volume, vertices, quality])
 }
 
 fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf, String> {
