@@ -9,7 +9,7 @@ use meniscus_rvd::{
     CvtMoments, DensityCvtIntegrator, Point, RestrictedVoronoi, RvdConfig, Surface, spatial_part,
 };
 
-use crate::{CvtError, Projection, SurfaceProjector};
+use crate::{CvtError, Density, Projection, SurfaceProjector};
 
 /// A mesh prepared for CVT in `R^D`: its RVD surface (the mesh itself for `D = 3`, the mesh
 /// lifted to `(x, s·n)` for `D = 6`), a [`SurfaceProjector`] on the 3-D mesh, the lifting
@@ -70,6 +70,15 @@ impl<const D: usize> CvtDomain<D> {
             rvd: RvdConfig::default(),
             area,
         })
+    }
+
+    /// Adds the density a [`crate::CvtConfig`] names: nothing for [`Density::Uniform`], the
+    /// per-vertex values otherwise (see [`Self::with_density`]).
+    pub fn with_density_of(self, density: &Density) -> Result<Self, CvtError> {
+        match density {
+            Density::Uniform => Ok(self),
+            Density::PerVertex(values) => self.with_density(values.clone()),
+        }
     }
 
     /// Adds a density, one value per mesh vertex (finite, at least 0).

@@ -7,7 +7,7 @@ use meniscus_mesh::TriMesh;
 use meniscus_rvd::{Point, spatial_part};
 
 use crate::report::{CvtReport, IterationRecord, Phase, PhaseReport};
-use crate::{CvtConfig, CvtDomain, CvtError, Density, Dimension, LbfgsSettings};
+use crate::{CvtConfig, CvtDomain, CvtError, Dimension, LbfgsSettings};
 
 /// Optimises `seeds` (3-D points, normally on the mesh) into a centroidal Voronoi
 /// tessellation of `mesh`: `config.lloyd_iterations` Lloyd steps, then
@@ -31,25 +31,15 @@ pub fn optimise(
     }
     match config.dimension {
         Dimension::Isotropic => {
-            let domain = with_density(CvtDomain::isotropic(mesh)?, &config.density)?;
+            let domain = CvtDomain::isotropic(mesh)?.with_density_of(&config.density)?;
             run(&domain, &seeds, config)
         }
         Dimension::Anisotropic { factor } => {
             let (lo, hi) = mesh.bounding_box().ok_or(CvtError::EmptyMesh)?;
             let scale = factor * (hi - lo).length();
-            let domain = with_density(CvtDomain::anisotropic(mesh, scale)?, &config.density)?;
+            let domain = CvtDomain::anisotropic(mesh, scale)?.with_density_of(&config.density)?;
             run(&domain, &seeds, config)
         }
-    }
-}
-
-fn with_density<const D: usize>(
-    domain: CvtDomain<D>,
-    density: &Density,
-) -> Result<CvtDomain<D>, CvtError> {
-    match density {
-        Density::Uniform => Ok(domain),
-        Density::PerVertex(values) => domain.with_density(values.clone()),
     }
 }
 

@@ -7,7 +7,7 @@ use std::fmt;
 use std::time::Instant;
 
 use glam::DVec3;
-use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Density, Dimension, optimise_on};
+use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Dimension, optimise_on};
 use meniscus_mesh::TriMesh;
 use meniscus_rvd::{Point, RvdConfig, RvdError};
 use meniscus_topology::{ConformationConfig, DualError, FixReport, conform, dual_surface};
@@ -127,25 +127,15 @@ pub fn remesh(
     let started = Instant::now();
     match config.cvt.dimension {
         Dimension::Isotropic => {
-            let domain = with_density(CvtDomain::isotropic(surface)?, &config.cvt.density)?;
+            let domain = CvtDomain::isotropic(surface)?.with_density_of(&config.cvt.density)?;
             remesh_on(&domain, seeds, config, started)
         }
         Dimension::Anisotropic { factor } => {
             let (lo, hi) = surface.bounding_box().ok_or(CvtError::EmptyMesh)?;
-            let domain = CvtDomain::anisotropic(surface, factor * (hi - lo).length())?;
-            let domain = with_density(domain, &config.cvt.density)?;
+            let domain = CvtDomain::anisotropic(surface, factor * (hi - lo).length())?
+                .with_density_of(&config.cvt.density)?;
             remesh_on(&domain, seeds, config, started)
         }
-    }
-}
-
-fn with_density<const D: usize>(
-    domain: CvtDomain<D>,
-    density: &Density,
-) -> Result<CvtDomain<D>, CvtError> {
-    match density {
-        Density::Uniform => Ok(domain),
-        Density::PerVertex(values) => domain.with_density(values.clone()),
     }
 }
 
