@@ -1,0 +1,138 @@
+//! The front tracker end to end on small surfaces: what a step guarantees and the errors it
+//! names.
+
+use glam::DVec3;
+use meniscus_fields::{FieldScale, RigidRotationConfig, RigidRotationField, VelocityField};
+use meniscus_mesh::generators::icosphere;
+use meniscus_mesh::measures::SurfaceMeasures;
+use meniscus_mesh::{Openness, TriMesh};
+use meniscus_pipeline::{
+    FrontTracker, RemeshConfig, TrackerConfig, TrackerError, adaptive_samples, remesh,
+};
+
+fn sphere() -> TriMesh {
+    icosphere(DVec3::splat(0.5), 0.2, 8)
+}
+
+/// A field that is NaN at one point of the surface and zero elsewhere.
+struct NanAt(DVec3);
+
+impl VelocityField for NanAt {
+    fn velocity(&self, x: DVec3, _t: f64) -> DVec3 {
+        if x == self.0 { DVec3::NAN } else { DVec3::ZERO }
+    }
+    fn scale(&self) -> FieldScale {
+        FieldScale::try_new(1.0, 1.0).expect("scale")
+    }
+}
+
+#[test]
+fn remeshing_steps_keep_a_closed_genus_zero_surface_and_its_volume() {
+    let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
+    let mut tracker = FrontTracker::new(sphere(), TrackerConfig::default()).expect("tracker");
+    for k in 0..3 {
+        let report = tracker.step(&field, k as f64 * 0.01, 0.01).expect("step");
+        let surface = tracker.surface();
+        surface
+            .validate(Openness::Closed)
+            .expect("closed, oriented, manifold");
+        let measures = SurfaceMeasures::compute(surface).expect("measures");
+        assert_eq!((measures.component_count, measures.total_genus), (1, 0));
+        assert!(report.remesh.is_some() && report.volume_optimisation.is_some());
+        // A rotation keeps the volume; remeshing alone loses some, the volume stage restores it.
+        let remesh_loss = (report.volumes.remeshed - report.volumes.advected).abs();
+        let final_error = (report.volumes.after - report.volumes.advected).abs();
+        assert!(
+            final_error < 0.1 * remesh_loss,
+            "volume error {final_error:e} vs remeshing's {remesh_loss:e}"
+        );
+        assert!(
+            report.volume_change_pct.abs() < 0.05,
+            "{}",
+            report.volume_change_pct
+        );
+    }
+}
+
+#[test]
+fn advection_only_moves_vertices_and_keeps_triangles() {
+    let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
+    let config = TrackerConfig {
+        remeshing: None,
+        ..TrackerConfig::default()
+    };
+    let initial = sphere();
+    let mut tracker = FrontTracker::new(initial.clone(), config).expect("tracker");
+    let report = tracker.step(&field, 0.0, 0.01).expect("step");
+    assert_eq!(tracker.surface().triangles(), initial.triangles());
+    assert!(report.remesh.is_none() && report.sampling.is_none());
+    assert!(tracker.surface().positions() != initial.positions());
+}
+
+#[test]
+fn errors_name_the_step_and_the_vertex() {
+    let mesh = sphere();
+    let bad = mesh.positions()[17];
+    let mut tracker = FrontTracker::new(mesh.clone(), TrackerConfig::default()).expect("tracker");
+    assert_eq!(
+        tracker
+            .step(&NanAt(bad), 0.0, 0.01)
+            .expect_err("NaN velocity"),
+        TrackerError::NonFiniteVelocity {
+            step: 1,
+            vertex: 17
+        }
+    );
+    assert_eq!(
+        tracker.surface(),
+        &mesh,
+        "a failed step leaves the surface as it was"
+    );
+    assert!(matches!(
+        tracker.step(&NanAt(bad), 0.0, -1.0),
+        Err(TrackerError::InvalidTime { .. })
+    ));
+    let (p, mut t) = mesh.into_parts();
+    t.iter_mut().for_each(|tri| tri.swap(1, 2));
+    let inside_out = TriMesh::new_unchecked(p, t);
+    assert!(matches!(
+        FrontTracker::new(inside_out, TrackerConfig::default()),
+        Err(TrackerError::NonPositiveVolume { .. })
+    ));
+}
+
+/// Sampling on a sphere scaled so that every edge is too long (each adds its midpoint) or
+/// too short (each removes its end points and adds its midpoint).
+#[test]
+fn adaptive_sampling_follows_the_edge_band() {
+    let mesh = sphere();
+    let edges = 3 * mesh.triangle_count() / 2;
+    let mean = mesh.mean_edge_length();
+    let (seeds, report) = adaptive_samples(&mesh, 0.0, 0.1 * mean).expect("sample");
+    assert_eq!(
+        (report.long_edges, report.short_edges, seeds.len()),
+        (edges, 0, mesh.vertex_count() + edges)
+    );
+    let (seeds, report) = adaptive_samples(&mesh, 10.0 * mean, 20.0 * mean).expect("sample");
+    assert_eq!(
+        (report.short_edges, report.removed_vertices, seeds.len()),
+        (edges, mesh.vertex_count(), edges)
+    );
+    let (seeds, report) = adaptive_samples(&mesh, 0.1 * mean, 10.0 * mean).expect("sample");
+    assert_eq!((report.short_edges, report.long_edges), (0, 0));
+    assert_eq!(seeds, mesh.positions());
+}
+
+#[test]
+fn remesh_gives_a_closed_surface_with_the_requested_vertices() {
+    let mesh = icosphere(DVec3::ZERO, 1.0, 24);
+    let seeds = meniscus_cvt::random_surface_points(&mesh, 500, 3).expect("seeds");
+    let remeshed = remesh(&mesh, &seeds, &RemeshConfig::default()).expect("remesh");
+    remeshed.mesh.validate(Openness::Closed).expect("closed");
+    assert_eq!(
+        remeshed.mesh.vertex_count(),
+        500 + remeshed.report.conformation.inserted.total()
+    );
+    assert_eq!(remeshed.seeds, remeshed.mesh.positions());
+    assert!(remeshed.report.conformation.conforming);
+}
