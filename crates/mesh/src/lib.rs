@@ -22,4 +22,4 @@ pub use adjacency::Adjacency;
 pub use error::MeshError;
 pub use measures::{ComponentMeasures, Components, SurfaceMeasures};
 pub use quality::QualityReport;
-pub use trimesh::{Openness, TriMesh};
+pub use trimesh::{Openness, TriMesh, repeated_triangle};

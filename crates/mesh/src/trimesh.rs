@@ -291,26 +291,8 @@ fn first_connectivity_error(
     triangles: &[[u32; 3]],
     openness: Openness,
 ) -> Result<(), MeshError> {
-    // Repeated triangles: sort the vertex sets; equal neighbours repeat.
-    let mut sets: Vec<([u32; 3], usize)> = triangles
-        .iter()
-        .enumerate()
-        .map(|(t, tri)| {
-            let mut s = *tri;
-            s.sort_unstable();
-            (s, t)
-        })
-        .collect();
-    sets.sort_unstable();
-    if let Some(w) = sets
-        .windows(2)
-        .filter(|w| w[0].0 == w[1].0)
-        .min_by_key(|w| w[1].1)
-    {
-        return Err(MeshError::RepeatedTriangle {
-            first: w[0].1,
-            triangle: w[1].1,
-        });
+    if let Some((first, triangle)) = repeated_triangle(triangles) {
+        return Err(MeshError::RepeatedTriangle { first, triangle });
     }
     // Edges: (min, max, triangle, forward) sorted, scanned in groups of equal (min, max).
     let mut edges: Vec<(u32, u32, usize, bool)> = Vec::with_capacity(3 * triangles.len());
@@ -420,6 +402,25 @@ fn link_is_single_fan(edges: &mut [(u32, u32)]) -> bool {
         }
     }
     visited == edges.len()
+}
+
+/// The first repeat among `triangles` (the same three vertices in any order): the pair
+/// `(first, repeat)` with the smallest repeating index, or `None`. Sort-based, deterministic.
+pub fn repeated_triangle(triangles: &[[u32; 3]]) -> Option<(usize, usize)> {
+    let mut sets: Vec<([u32; 3], usize)> = triangles
+        .iter()
+        .enumerate()
+        .map(|(t, tri)| {
+            let mut s = *tri;
+            s.sort_unstable();
+            (s, t)
+        })
+        .collect();
+    sets.sort_unstable();
+    sets.windows(2)
+        .filter(|w| w[0].0 == w[1].0)
+        .min_by_key(|w| w[1].1)
+        .map(|w| (w[0].1, w[1].1))
 }
 
 #[cfg(test)]

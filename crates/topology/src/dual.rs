@@ -266,19 +266,9 @@ pub fn dual_surface<const D: usize>(
 /// problem in sorted edge order.
 fn check_connectivity(triangles: &[[u32; 3]], seed_of_vertex: &[u32]) -> Result<(), DualError> {
     let seed = |v: u32| seed_of_vertex[v as usize];
-    let mut sets: Vec<([u32; 3], usize)> = triangles
-        .iter()
-        .enumerate()
-        .map(|(t, tri)| {
-            let mut s = *tri;
-            s.sort_unstable();
-            (s, t)
-        })
-        .collect();
-    sets.sort_unstable();
-    if let Some(w) = sets.windows(2).find(|w| w[0].0 == w[1].0) {
+    if let Some((_, repeat)) = meniscus_mesh::repeated_triangle(triangles) {
         return Err(DualError::RepeatedTriangle {
-            seeds: triangles[w[1].1].map(seed),
+            seeds: triangles[repeat].map(seed),
         });
     }
     // Directed edges keyed by the undirected edge: (min, max, forward?).
