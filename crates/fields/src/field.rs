@@ -32,41 +32,24 @@ pub trait VelocityField: Send + Sync {
     fn scale(&self) -> FieldScale;
 }
 
-impl<F: VelocityField + ?Sized> VelocityField for &F {
-    fn velocity(&self, x: DVec3, t: f64) -> DVec3 {
-        (**self).velocity(x, t)
-    }
-    fn jacobian(&self, x: DVec3, t: f64) -> Option<DMat3> {
-        (**self).jacobian(x, t)
-    }
-    fn scale(&self) -> FieldScale {
-        (**self).scale()
-    }
+/// Forwards the trait through a pointer type, so `&F`, `Box<F>` and `Arc<F>` are fields too.
+macro_rules! forward_velocity_field {
+    ($($pointer:ty),*) => {$(
+        impl<F: VelocityField + ?Sized> VelocityField for $pointer {
+            fn velocity(&self, x: DVec3, t: f64) -> DVec3 {
+                (**self).velocity(x, t)
+            }
+            fn jacobian(&self, x: DVec3, t: f64) -> Option<DMat3> {
+                (**self).jacobian(x, t)
+            }
+            fn scale(&self) -> FieldScale {
+                (**self).scale()
+            }
+        }
+    )*};
 }
 
-impl<F: VelocityField + ?Sized> VelocityField for Box<F> {
-    fn velocity(&self, x: DVec3, t: f64) -> DVec3 {
-        (**self).velocity(x, t)
-    }
-    fn jacobian(&self, x: DVec3, t: f64) -> Option<DMat3> {
-        (**self).jacobian(x, t)
-    }
-    fn scale(&self) -> FieldScale {
-        (**self).scale()
-    }
-}
-
-impl<F: VelocityField + ?Sized> VelocityField for Arc<F> {
-    fn velocity(&self, x: DVec3, t: f64) -> DVec3 {
-        (**self).velocity(x, t)
-    }
-    fn jacobian(&self, x: DVec3, t: f64) -> Option<DMat3> {
-        (**self).jacobian(x, t)
-    }
-    fn scale(&self) -> FieldScale {
-        (**self).scale()
-    }
-}
+forward_velocity_field!(&F, Box<F>, Arc<F>);
 
 /// A field's characteristic speed `U` and length `L`.
 ///
