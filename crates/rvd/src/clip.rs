@@ -184,37 +184,8 @@ impl<const D: usize> Clipper<D> {
                 self.offsets[m][d] = tri.corners[m][d] - pi[d];
             }
         }
-        // The three edge lines stay at indices 0, 1, 2 from piece to piece.
-        if self.lines.len() < 3 {
-            self.lines.clear();
-            for m in 0..3 {
-                let mut row = [0.0; 3];
-                row[m] = 1.0;
-                self.lines.push(Line {
-                    row,
-                    abs: 1.0,
-                    g: [0.0; 3],
-                    code: FIRST_EDGE_CODE + m as u32,
-                });
-            }
-        }
-        self.lines.truncate(3);
-        self.poly.clear();
+        self.reset_to_triangle();
         self.ys.clear();
-        // Corner m: the edge arriving from corner m−1 lies on λ_{m+1} = 0, the edge leaving
-        // to corner m+1 on λ_{m+2} = 0 (counter-clockwise).
-        let corner = |m: usize| {
-            let mut lam = [0.0; 3];
-            lam[m] = 1.0;
-            Vert {
-                lam,
-                err: 0.0,
-                lin: ((m + 1) % 3) as u32,
-                lout: ((m + 2) % 3) as u32,
-            }
-        };
-        self.poly
-            .extend_from_slice(&[corner(0), corner(1), corner(2)]);
         self.ys.extend_from_slice(&self.offsets);
         let r_t2 = max3(gi[0], gi[1], gi[2]);
         let mut bounds = self.bounds(r_t2);
@@ -262,8 +233,16 @@ impl<const D: usize> Clipper<D> {
             self.sides.clear();
             let mut inside = 0usize;
             for k in 0..n {
-                let v = self.poly[k];
-                let side = self.side(&v, &line, seeds);
+                // By reference: a copy of the vertex to the stack, read back at another
+                // offset, stalls store-to-load forwarding on this hot path.
+                let side = side_of(
+                    &self.poly[k],
+                    &line,
+                    &self.lines,
+                    self.gi,
+                    self.cell,
+                    &seeds.original,
+                );
                 inside += side as usize;
                 self.sides.push(side as u8);
             }
@@ -278,6 +257,48 @@ impl<const D: usize> Clipper<D> {
             self.rebuild(line);
             bounds = self.bounds(r_t2);
         }
+    }
+
+    /// Makes the whole triangle the polygon of internal seed `i`, without clipping: for a
+    /// triangle whose three corners lie in `i`'s cell (the cell restricted to the triangle
+    /// is convex, so it is the whole triangle, exactly what clipping would leave).
+    pub(crate) fn whole_triangle(&mut self, i: u32) {
+        self.cell = i;
+        self.reset_to_triangle();
+    }
+
+    /// The polygon becomes the triangle: its three corners, the lines its three edges.
+    fn reset_to_triangle(&mut self) {
+        // The three edge lines stay at indices 0, 1, 2 from piece to piece.
+        if self.lines.len() < 3 {
+            self.lines.clear();
+            for m in 0..3 {
+                let mut row = [0.0; 3];
+                row[m] = 1.0;
+                self.lines.push(Line {
+                    row,
+                    abs: 1.0,
+                    g: [0.0; 3],
+                    code: FIRST_EDGE_CODE + m as u32,
+                });
+            }
+        }
+        self.lines.truncate(3);
+        self.poly.clear();
+        // Corner m: the edge arriving from corner m−1 lies on λ_{m+1} = 0, the edge leaving
+        // to corner m+1 on λ_{m+2} = 0 (counter-clockwise).
+        let corner = |m: usize| {
+            let mut lam = [0.0; 3];
+            lam[m] = 1.0;
+            Vert {
+                lam,
+                err: 0.0,
+                lin: ((m + 1) % 3) as u32,
+                lout: ((m + 2) % 3) as u32,
+            }
+        };
+        self.poly
+            .extend_from_slice(&[corner(0), corner(1), corner(2)]);
     }
 
     /// Bounds of the current polygon. With `R²` the largest squared distance from the seed
@@ -375,20 +396,6 @@ impl<const D: usize> Clipper<D> {
         }
     }
 
-    /// Side of vertex `v` of `line` from the barycentric filter, exact when uncertain.
-    #[inline]
-    fn side(&self, v: &Vert, line: &Line, seeds: &SeedIndex<D>) -> bool {
-        let s = line.row[0] * v.lam[0] + line.row[1] * v.lam[1] + line.row[2] * v.lam[2];
-        let b = line.abs * v.err + FILTER_FLOOR;
-        if s > b {
-            true
-        } else if s < -b {
-            false
-        } else {
-            exact_side(&self.lines, self.gi, self.cell, v, line, &seeds.original) > 0
-        }
-    }
-
     /// Sutherland–Hodgman rebuild of the polygon from `self.sides`.
     fn rebuild(&mut self, line: Line) {
         let n = self.poly.len();
@@ -462,6 +469,28 @@ impl<const D: usize> Clipper<D> {
             vert.err = 16.0 * EPS;
         }
         vert
+    }
+}
+
+/// Side of vertex `v` (of the polygon of internal cell `cell`, whose lines are `lines`) of
+/// `line` from the barycentric filter, exact when uncertain: true inside.
+#[inline(always)]
+fn side_of(
+    v: &Vert,
+    line: &Line,
+    lines: &[Line],
+    gi: [f64; 3],
+    cell: u32,
+    original: &[u32],
+) -> bool {
+    let s = line.row[0] * v.lam[0] + line.row[1] * v.lam[1] + line.row[2] * v.lam[2];
+    let b = line.abs * v.err + FILTER_FLOOR;
+    if s > b {
+        true
+    } else if s < -b {
+        false
+    } else {
+        exact_side(lines, gi, cell, v, line, original) > 0
     }
 }
 

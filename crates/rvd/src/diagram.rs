@@ -8,6 +8,8 @@
 //! sums are accumulated per block, then merged in block order: the results do not depend on
 //! the number of threads.
 
+use std::sync::atomic::{AtomicU32, Ordering};
+
 use rayon::prelude::*;
 
 use crate::clip::{Clipper, Tri, is_edge};
@@ -31,7 +33,13 @@ pub struct RestrictedVoronoi<'s, const D: usize> {
     surface: &'s Surface<D>,
     seeds: SeedIndex<D>,
     input: Vec<Point<D>>,
+    /// Per surface vertex: the internal seed whose cell holds it, or [`UNKNOWN_CELL`] until a
+    /// traversal has needed it.
+    corner_cell: Vec<AtomicU32>,
 }
+
+/// A vertex whose cell is not yet known.
+const UNKNOWN_CELL: u32 = u32::MAX;
 
 impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     /// Prepares the diagram of `seeds` on `surface`. Fails on an empty seed set
@@ -47,6 +55,9 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             surface,
             seeds: index,
             input: seeds.to_vec(),
+            corner_cell: (0..surface.points().len())
+                .map(|_| AtomicU32::new(UNKNOWN_CELL))
+                .collect(),
         })
     }
 
@@ -122,30 +133,31 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     ) {
         let first = b * BLOCK_TRIANGLES;
         let last = (first + BLOCK_TRIANGLES).min(self.surface.triangle_count());
-        clipper.reached.clear();
+        let mut previous: Option<u32> = None;
         for t in first..last {
             let tri = Tri::new(self.surface, t);
-            // Start from the seed nearest to the first corner (its cell holds the corner),
-            // found by a walk from the nearest of the previous triangle's seeds.
-            let c0 = tri.corners[0];
-            let s0 = if clipper.reached.is_empty() {
-                self.seeds.nearest(c0, &mut clipper.query)
-            } else {
-                let mut best = clipper.reached[0];
-                let mut gb = squared_distance(c0, &self.seeds.points[best as usize]);
-                for &s in &clipper.reached[1..] {
-                    let g = squared_distance(c0, &self.seeds.points[s as usize]);
-                    if g < gb
-                        || (g == gb
-                            && self.seeds.original[s as usize] < self.seeds.original[best as usize])
-                    {
-                        best = s;
-                        gb = g;
-                    }
+            let cells = self.corner_cells(&tri, previous, &mut clipper.query);
+            previous = Some(cells[0]);
+            if cells[0] == cells[1] && cells[1] == cells[2] {
+                // All three corners in one cell: the cell holds the whole triangle.
+                clipper.whole_triangle(cells[0]);
+                visit(&Piece {
+                    tri: &tri,
+                    seed: self.seeds.original[cells[0] as usize],
+                    seed_point: &self.seeds.points[cells[0] as usize],
+                    verts: &clipper.poly,
+                    lines: &clipper.lines,
+                    original: &self.seeds.original,
+                });
+                continue;
+            }
+            // Propagate from the corners' cells across the bisector edges of each piece.
+            clipper.start_triangle(cells[0]);
+            for &c in &cells[1..] {
+                if !clipper.has_reached(c) {
+                    clipper.reach(c);
                 }
-                self.walk_nearest(c0, best, &mut clipper.query)
-            };
-            clipper.start_triangle(s0);
+            }
             let mut k = 0;
             while k < clipper.reached.len() {
                 let i = clipper.reached[k];
@@ -173,6 +185,42 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                 }
             }
         }
+    }
+
+    /// The internal seeds whose cells hold the three corners of `tri` (nearest seed in the
+    /// kernel's model, ties by input index), from the per-vertex cache or by a walk that
+    /// starts at a known corner of the triangle or at `previous`.
+    #[inline]
+    fn corner_cells(
+        &self,
+        tri: &Tri<'_, D>,
+        previous: Option<u32>,
+        query: &mut QueryScratch,
+    ) -> [u32; 3] {
+        let mut cells = [UNKNOWN_CELL; 3];
+        for m in 0..3 {
+            cells[m] = self.corner_cell[tri.vertices[m] as usize].load(Ordering::Relaxed);
+        }
+        for m in 0..3 {
+            if cells[m] != UNKNOWN_CELL {
+                continue;
+            }
+            let start = cells
+                .iter()
+                .copied()
+                .find(|&c| c != UNKNOWN_CELL)
+                .or(previous);
+            let c = tri.corners[m];
+            let cell = match start {
+                Some(s) => self.walk_nearest(c, s, query),
+                None => self.seeds.nearest(c, query),
+            };
+            // Every worker that computes a vertex's cell finds the same seed: the cache only
+            // saves work and cannot change a result.
+            self.corner_cell[tri.vertices[m] as usize].store(cell, Ordering::Relaxed);
+            cells[m] = cell;
+        }
+        cells
     }
 
     /// The internal seed nearest to `a` in the kernel's model (smallest `ĝ`, ties by input

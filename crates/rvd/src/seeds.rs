@@ -132,10 +132,11 @@ impl<const D: usize> SeedIndex<D> {
 
     /// Every seed's `k` nearest neighbours, bucket by bucket: the seeds of a bucket (a run of
     /// the internal order, hence spatially compact) share one BVH traversal that gathers
-    /// every seed within a radius `r` of the bucket's box; each member then selects its `k`
-    /// nearest among these candidates. The selection is exact whenever the `k`-th distance is
-    /// at most `r` (any other seed is farther than `r`); otherwise that member falls back to a
-    /// full k-nearest query. `r` is carried from bucket to bucket.
+    /// every seed within a radius `r` of the bucket's box; each member then keeps the
+    /// candidates within `r` of itself (a branch-free distance scan over a contiguous copy)
+    /// and selects its `k` nearest among them. The selection is exact whenever at least `k`
+    /// candidates lie within `r` (any other seed is farther than `r`); otherwise that member
+    /// falls back to a k-nearest query. `r` is carried from bucket to bucket.
     #[inline(never)]
     fn build_lists(&self) -> Vec<u32> {
         let n = self.points.len();
@@ -144,13 +145,12 @@ impl<const D: usize> SeedIndex<D> {
         if k == 0 {
             return lists;
         }
-        const BUCKET: usize = 32;
-        const CHUNK: usize = 64 * BUCKET;
-        lists.par_chunks_mut(CHUNK * k).enumerate().for_each_init(
-            ListScratch::<D>::default,
-            |scratch, (c, out)| {
-                let first = c * CHUNK;
-                let last = (first + CHUNK).min(n);
+        lists
+            .par_chunks_mut(LIST_CHUNK * k)
+            .enumerate()
+            .for_each_init(ListScratch::<D>::default, |scratch, (c, out)| {
+                let first = c * LIST_CHUNK;
+                let last = (first + LIST_CHUNK).min(n);
                 let mut radius: Option<f64> = None;
                 let mut b0 = first;
                 while b0 < last {
@@ -158,14 +158,16 @@ impl<const D: usize> SeedIndex<D> {
                         let p = &self.points[b0];
                         self.knn(p, Some(b0 as u32), k, f64::INFINITY, &mut scratch.query);
                         let dk = scratch.query.best.last().map_or(0.0, |b| b.0).sqrt();
-                        radius = Some(dk * 1.15);
+                        radius = Some(dk * LIST_RADIUS_MARGIN);
                     }
-                    // Grow the bucket while its box stays within the current radius estimate
+                    let r = radius.expect("set above");
+                    let r2 = r * r;
+                    // Grow the bucket while its box stays small against the radius estimate
                     // (so the gathered candidates stay few).
                     let mut lo = [f64::INFINITY; 3];
                     let mut hi = [f64::NEG_INFINITY; 3];
                     let mut b1 = b0;
-                    while b1 < last && b1 - b0 < BUCKET {
+                    while b1 < last && b1 - b0 < LIST_BUCKET {
                         let p = &self.points[b1];
                         let mut nlo = lo;
                         let mut nhi = hi;
@@ -174,85 +176,48 @@ impl<const D: usize> SeedIndex<D> {
                             nhi[a] = nhi[a].max(p[a]);
                         }
                         let diag2: f64 = (0..3).map(|a| (nhi[a] - nlo[a]).powi(2)).sum();
-                        if b1 > b0 && radius.is_some_and(|r| diag2 > 2.0 * r * r) {
+                        if b1 > b0 && diag2 > 2.0 * r2 {
                             break;
                         }
                         lo = nlo;
                         hi = nhi;
                         b1 += 1;
                     }
-                    let r = radius.expect("set above");
                     self.gather(
                         &lo,
                         &hi,
-                        r * r,
+                        r2,
                         &mut scratch.candidates,
                         &mut scratch.query.stack,
                     );
+                    scratch.points.clear();
+                    scratch
+                        .points
+                        .extend(scratch.candidates.iter().map(|&j| self.points[j as usize]));
                     let mut widest = 0.0f64;
-                    let r2 = r * r;
-                    // Candidates sorted by distance to the bucket's centre: a member at
-                    // distance ρ from the centre is at least `dc − ρ` from a candidate at
-                    // distance `dc`, so its scan stops as soon as that bound exceeds its
-                    // current k-th distance.
-                    let centre: [f64; 3] = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]));
-                    scratch.sorted.clear();
-                    scratch.sorted.extend(scratch.candidates.iter().map(|&j| {
-                        let q = &self.points[j as usize];
-                        let dc = (0..3)
-                            .map(|a| (q[a] - centre[a]).powi(2))
-                            .sum::<f64>()
-                            .sqrt();
-                        (dc, j)
-                    }));
-                    scratch.sorted.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
                     for i in b0..b1 {
                         let p = &self.points[i];
-                        let rho = (0..3)
-                            .map(|a| (p[a] - centre[a]).powi(2))
-                            .sum::<f64>()
-                            .sqrt();
                         let near = &mut scratch.near;
                         near.clear();
-                        let mut worst = r2;
-                        for &(dc, j) in &scratch.sorted {
-                            let gap = dc - rho;
-                            if gap > 0.0 && gap * gap > worst * (1.0 + 1e-9) {
-                                break;
-                            }
-                            if j as usize == i {
-                                continue;
-                            }
-                            let d = squared_distance(p, &self.points[j as usize]);
-                            if d > worst {
-                                continue;
-                            }
-                            let o = self.original[j as usize];
-                            if near.len() == k {
-                                let last = near[k - 1];
-                                if !before(d, o, last.0, last.1) {
-                                    continue;
-                                }
-                                near.pop();
-                            }
-                            // Insertion by hand: arrivals are nearly sorted.
-                            let mut at = near.len();
-                            near.push((d, o, j));
-                            while at > 0 && before(d, o, near[at - 1].0, near[at - 1].1) {
-                                near[at] = near[at - 1];
-                                at -= 1;
-                            }
-                            near[at] = (d, o, j);
-                            if near.len() == k {
-                                worst = near[k - 1].0;
+                        for (q, &j) in scratch.points.iter().zip(&scratch.candidates) {
+                            let d = squared_distance(p, q);
+                            if d <= r2 && j as usize != i {
+                                // Non-negative floats order like their bits: the tuple's
+                                // order is the neighbour order (distance, input index).
+                                near.push((d.to_bits(), self.original[j as usize], j));
                             }
                         }
                         let slot = &mut out[(i - first) * k..(i - first + 1) * k];
-                        if near.len() == k {
-                            for (dst, e) in slot.iter_mut().zip(near.iter()) {
+                        if near.len() >= k {
+                            if near.len() > k {
+                                near.select_nth_unstable(k - 1);
+                            }
+                            let kept = &mut near[..k];
+                            kept.sort_unstable();
+                            for (dst, e) in slot.iter_mut().zip(kept.iter()) {
                                 *dst = e.2;
                             }
-                            widest = widest.max(near[k - 1].0);
+                            widest = widest.max(f64::from_bits(kept[k - 1].0));
                         } else {
                             // Fewer than k within r: try twice the radius, then everything.
                             self.knn(p, Some(i as u32), k, 4.0 * r2, &mut scratch.query);
@@ -266,11 +231,10 @@ impl<const D: usize> SeedIndex<D> {
                         }
                     }
                     // Next bucket: a little more than this one needed.
-                    radius = Some(widest.sqrt() * 1.15);
+                    radius = Some(widest.sqrt() * LIST_RADIUS_MARGIN);
                     b0 = b1;
                 }
-            },
-        );
+            });
         lists
     }
 
@@ -489,13 +453,22 @@ fn before(d: f64, o: u32, e: f64, p: u32) -> bool {
     d < e || (d == e && o < p)
 }
 
+/// Seeds per bucket of the list builder (one BVH gather each).
+const LIST_BUCKET: usize = 16;
+/// Seeds per parallel work item of the list builder.
+const LIST_CHUNK: usize = 2048;
+/// A bucket gathers within this factor of the previous bucket's widest k-th distance.
+const LIST_RADIUS_MARGIN: f64 = 1.15;
+
 /// Scratch of the list builder.
 #[derive(Default)]
 struct ListScratch<const D: usize> {
     query: QueryScratch,
     candidates: Vec<u32>,
-    sorted: Vec<(f64, u32)>,
-    near: Vec<(f64, u32, u32)>,
+    /// The candidates' coordinates, contiguous (parallel to `candidates`).
+    points: Vec<Point<D>>,
+    /// `(squared distance bits, input index, internal index)` of the candidates in range.
+    near: Vec<(u64, u32, u32)>,
 }
 
 /// Squared distance between an f64 box and an f32 node box (0 if they overlap).
