@@ -64,6 +64,29 @@ fn main() {
             times.push(t.total().as_secs_f64());
         }
     });
+    // COMBINATORICS=1 also times the stored diagram and its combinatorics (what the
+    // conformation check and the dual read).
+    if std::env::var("COMBINATORICS").is_ok() {
+        pool.install(|| {
+            for _ in 0..reps {
+                let start = std::time::Instant::now();
+                let rvd = meniscus_rvd::RestrictedVoronoi::new(&surface, &seeds, &config).unwrap();
+                let diagram = rvd.diagram();
+                let stored = std::time::Instant::now();
+                let comb = diagram.combinatorics();
+                let done = std::time::Instant::now();
+                println!(
+                    "stored diagram {:.1} ms ({} pieces), combinatorics {:.1} ms ({} components, {} edges, {} dual triangles)",
+                    (stored - start).as_secs_f64() * 1e3,
+                    diagram.piece_count(),
+                    (done - stored).as_secs_f64() * 1e3,
+                    comb.components.len(),
+                    comb.edges.len(),
+                    comb.dual_triangles.len()
+                );
+            }
+        });
+    }
     times.sort_by(f64::total_cmp);
     let peak = status_kib("VmHWM:");
     println!(

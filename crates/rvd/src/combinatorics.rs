@@ -9,6 +9,14 @@
 //! edge–bisector point of the same mesh edge. A cell component is a topological disc exactly
 //! when its Euler characteristic is 1 and it has one boundary loop; two cells meeting in a
 //! single arc have one arc, not closed.
+//!
+//! Every fact is local to one seed: a cell's components, and the arcs of a pair `(i, j)`,
+//! `i < j`, read only `i`'s pieces (each bisector segment is seen from both sides; the
+//! smaller seed's side is used), and each dual triangle is reported by its smallest seed.
+//! So seeds are processed independently, in parallel, with small per-seed sorts, and the
+//! results are concatenated in seed order (the same for any number of threads).
+
+use rayon::prelude::*;
 
 use crate::Point;
 use crate::piece::{EdgeSupport, VertexLabel};
@@ -77,11 +85,14 @@ impl<const D: usize> Combinatorics<D> {
 }
 
 /// Union–find with path halving; the smaller index becomes the root (deterministic).
+#[derive(Default)]
 struct UnionFind(Vec<u32>);
 
 impl UnionFind {
-    fn new(n: usize) -> Self {
-        Self((0..n as u32).collect())
+    /// `n` singletons.
+    fn reset(&mut self, n: usize) {
+        self.0.clear();
+        self.0.extend(0..n as u32);
     }
 
     fn find(&mut self, mut x: u32) -> u32 {
@@ -102,18 +113,19 @@ impl UnionFind {
     }
 }
 
-/// A global vertex key: `[kind, seed, a, b, c]` with kind 0 = corner `[v]`, 1 = edge point
-/// `[va, vb, j]` (mesh edge by sorted vertex indices), 2 = triple point `[triangle, j, k]`.
-type VertexKey = [u32; 5];
+/// A vertex key within one seed's cell: `[kind, a, b, c]` with kind 0 = corner `[v]`,
+/// 1 = edge point `[va, vb, j]` (mesh edge by sorted vertex indices), 2 = triple point
+/// `[triangle, j, k]`.
+type VertexKey = [u32; 4];
 
-fn vertex_key(seed: u32, triangle: u32, tri: [u32; 3], label: VertexLabel) -> VertexKey {
+fn vertex_key(triangle: u32, tri: [u32; 3], label: VertexLabel) -> VertexKey {
     match label {
-        VertexLabel::Corner { vertex, .. } => [0, seed, vertex, 0, 0],
+        VertexLabel::Corner { vertex, .. } => [0, vertex, 0, 0],
         VertexLabel::EdgeBisector { edge, neighbour } => {
             let (a, b) = mesh_edge(tri, edge);
-            [1, seed, a, b, neighbour]
+            [1, a, b, neighbour]
         }
-        VertexLabel::TriplePoint { neighbours: [j, k] } => [2, seed, triangle, j, k],
+        VertexLabel::TriplePoint { neighbours: [j, k] } => [2, triangle, j, k],
     }
 }
 
@@ -123,37 +135,115 @@ fn mesh_edge(tri: [u32; 3], edge: u8) -> (u32, u32) {
     (a.min(b), a.max(b))
 }
 
+/// Seeds per parallel work item.
+const SEED_CHUNK: usize = 256;
+
+/// What one run of seeds contributes, in seed order.
+struct Part<const D: usize> {
+    components: Vec<CellComponent<D>>,
+    /// Components per seed of the run.
+    counts: Vec<u32>,
+    edges: Vec<VoronoiEdge>,
+    dual_triangles: Vec<DualTriangle<D>>,
+}
+
+/// Per-worker buffers, reused from seed to seed.
+#[derive(Default)]
+struct Scratch {
+    /// Connectivity keys of pieces: `[a, b]` for a stretch of mesh edge `(a, b)`, `[v, MAX]`
+    /// for a corner vertex; with the local piece index.
+    links: Vec<([u32; 2], u32)>,
+    /// Mesh-edge stretches `[a, b]` with their end points and local piece.
+    stretches: Vec<([u32; 2], VertexKey, VertexKey, u32)>,
+    /// Boundary edges of the cell (bisector edges and surface-boundary stretches).
+    boundary: Vec<(VertexKey, VertexKey, u32)>,
+    /// Distinct vertices with the local piece of their first occurrence.
+    vertices: Vec<(VertexKey, u32)>,
+    /// Bisector edges per local piece.
+    bisector_edges: Vec<i64>,
+    /// Voronoi segments towards larger seeds: `(j, start, end)`.
+    segments: Vec<(u32, VertexKey, VertexKey)>,
+    pieces: UnionFind,
+    boundary_uf: UnionFind,
+    on_boundary: Vec<bool>,
+    /// Local piece → component of the seed.
+    component: Vec<u32>,
+    arc_ends: Vec<(VertexKey, u32)>,
+    arc_uf: UnionFind,
+    arc_open: Vec<bool>,
+}
+
 impl<const D: usize> Diagram<'_, D> {
     /// Computes the combinatorics (see the module documentation).
     pub fn combinatorics(&self) -> Combinatorics<D> {
+        let n = self.seeds().len();
+        let parts: Vec<Part<D>> = (0..n.div_ceil(SEED_CHUNK))
+            .into_par_iter()
+            .map_init(Scratch::default, |scratch, c| {
+                let mut part = Part {
+                    components: Vec::new(),
+                    counts: Vec::new(),
+                    edges: Vec::new(),
+                    dual_triangles: Vec::new(),
+                };
+                for seed in c * SEED_CHUNK..((c + 1) * SEED_CHUNK).min(n) {
+                    let before = part.components.len();
+                    self.seed_combinatorics(seed as u32, scratch, &mut part);
+                    part.counts.push((part.components.len() - before) as u32);
+                }
+                part
+            })
+            .collect();
+        let mut components = Vec::new();
+        let mut component_offsets = Vec::with_capacity(n + 1);
+        component_offsets.push(0u32);
+        let mut edges = Vec::new();
+        let mut dual_triangles = Vec::new();
+        for part in parts {
+            components.extend(part.components);
+            for c in part.counts {
+                let last = *component_offsets.last().expect("starts with 0");
+                component_offsets.push(last + c);
+            }
+            edges.extend(part.edges);
+            dual_triangles.extend(part.dual_triangles);
+        }
+        // In surface triangle order; within a triangle by seeds (unique per triangle).
+        dual_triangles.sort_unstable_by_key(|t| (t.triangle, t.seeds));
+        Combinatorics {
+            components,
+            component_offsets,
+            edges,
+            dual_triangles,
+        }
+    }
+
+    /// The components, the arcs towards larger seeds and the dual triangles of one seed.
+    fn seed_combinatorics(&self, seed: u32, s: &mut Scratch, part: &mut Part<D>) {
         let surface = self.surface();
         let triangles = surface.triangles();
-        let n_pieces = self.piece_count();
-        let mut pieces_uf = UnionFind::new(n_pieces);
-
-        // Connectivity keys of pieces: (seed, a, b) for a stretch of mesh edge (a, b), and
-        // (seed, v, u32::MAX) for a corner vertex.
-        let mut links: Vec<([u32; 3], u32)> = Vec::new();
-        let mut stretches: Vec<([u32; 3], VertexKey, VertexKey, u32)> = Vec::new();
-        let mut boundary_edges: Vec<(VertexKey, VertexKey, u32)> = Vec::new();
-        let mut vertex_keys: Vec<(VertexKey, u32)> = Vec::new();
-        let mut bisector_edges = vec![0i64; n_pieces];
-        let mut segments: Vec<([u32; 2], VertexKey, VertexKey)> = Vec::new();
-        let mut dual_triangles = Vec::new();
-        for piece in self.pieces() {
-            let k = piece.index() as u32;
-            let seed = piece.seed() as u32;
+        s.links.clear();
+        s.stretches.clear();
+        s.boundary.clear();
+        s.vertices.clear();
+        s.bisector_edges.clear();
+        s.segments.clear();
+        let mut count = 0u32;
+        for (local, piece) in self.pieces_of_seed(seed as usize).enumerate() {
+            let local = local as u32;
+            count += 1;
             let t = piece.triangle() as u32;
             let tri = triangles[t as usize];
             let n = piece.len();
+            let mut bisectors = 0i64;
+            let mut key = vertex_key(t, tri, piece.label(0));
             for v in 0..n {
                 let label = piece.label(v);
-                let key = vertex_key(seed, t, tri, label);
-                vertex_keys.push((key, k));
+                s.vertices.push((key, local));
                 match label {
-                    VertexLabel::Corner { vertex, .. } => links.push(([seed, vertex, u32::MAX], k)),
+                    VertexLabel::Corner { vertex, .. } => s.links.push(([vertex, u32::MAX], local)),
                     VertexLabel::TriplePoint { neighbours: [j, l] } if seed < j && seed < l => {
-                        dual_triangles.push(DualTriangle {
+                        part.dual_triangles.push(DualTriangle {
                             seeds: [seed, j, l],
                             triangle: t,
                             point: piece.point(v),
@@ -161,74 +251,80 @@ impl<const D: usize> Diagram<'_, D> {
                     }
                     _ => {}
                 }
-                let next = vertex_key(seed, t, tri, piece.label((v + 1) % n));
+                let next = vertex_key(t, tri, piece.label((v + 1) % n));
                 match piece.edge_support(v) {
                     EdgeSupport::TriangleEdge(e) => {
                         let (a, b) = mesh_edge(tri, e);
-                        links.push(([seed, a, b], k));
-                        stretches.push(([seed, a, b], key, next, k));
+                        s.links.push(([a, b], local));
+                        s.stretches.push(([a, b], key, next, local));
                     }
                     EdgeSupport::Bisector(j) => {
-                        bisector_edges[k as usize] += 1;
-                        boundary_edges.push((key, next, k));
+                        bisectors += 1;
+                        s.boundary.push((key, next, local));
                         if seed < j {
-                            segments.push(([seed, j], key, next));
+                            s.segments.push((j, key, next));
                         }
                     }
                 }
+                key = next;
             }
+            s.bisector_edges.push(bisectors);
         }
-        links.sort_unstable();
-        for w in links.windows(2) {
+        if count == 0 {
+            return;
+        }
+        // Pieces sharing a mesh-edge stretch or a corner belong to one component.
+        s.pieces.reset(count as usize);
+        s.links.sort_unstable();
+        for w in s.links.windows(2) {
             if w[0].0 == w[1].0 {
-                pieces_uf.union(w[0].1, w[1].1);
+                s.pieces.union(w[0].1, w[1].1);
             }
         }
         // Mesh-edge stretches held by a single piece are surface boundary: part of the
         // cell's boundary too.
-        stretches.sort_unstable_by_key(|s| s.0);
+        s.stretches.sort_unstable_by_key(|e| e.0);
         let mut g = 0;
-        while g < stretches.len() {
+        while g < s.stretches.len() {
             let mut h = g + 1;
-            while h < stretches.len() && stretches[h].0 == stretches[g].0 {
+            while h < s.stretches.len() && s.stretches[h].0 == s.stretches[g].0 {
                 h += 1;
             }
             if h == g + 1 {
-                let (_, a, b, k) = stretches[g];
-                boundary_edges.push((a, b, k));
+                let (_, a, b, k) = s.stretches[g];
+                s.boundary.push((a, b, k));
             }
             g = h;
         }
-
-        // Components: group pieces by root, order by (seed, first piece).
-        let roots: Vec<u32> = (0..n_pieces as u32).map(|k| pieces_uf.find(k)).collect();
-        let mut comp_of_root = vec![u32::MAX; n_pieces];
-        let mut order: Vec<u32> = (0..n_pieces as u32)
-            .filter(|&k| roots[k as usize] == k)
-            .collect();
-        order.sort_unstable_by_key(|&r| (self.piece(r as usize).seed(), r));
-        for (c, &r) in order.iter().enumerate() {
-            comp_of_root[r as usize] = c as u32;
+        // Components in order of their first piece (roots are the smallest local index).
+        let first = part.components.len();
+        s.component.clear();
+        s.component.resize(count as usize, u32::MAX);
+        for k in 0..count {
+            let r = s.pieces.find(k);
+            if s.component[r as usize] == u32::MAX {
+                s.component[r as usize] = (part.components.len() - first) as u32;
+                part.components.push(CellComponent {
+                    seed,
+                    area: 0.0,
+                    centroid: [0.0; D],
+                    pieces: 0,
+                    euler_characteristic: 0,
+                    boundary_loops: 0,
+                });
+            }
+            s.component[k as usize] = s.component[r as usize];
         }
-        let comp = |k: u32| comp_of_root[roots[k as usize] as usize] as usize;
-        let mut components: Vec<CellComponent<D>> = order
-            .iter()
-            .map(|&r| CellComponent {
-                seed: self.piece(r as usize).seed() as u32,
-                area: 0.0,
-                centroid: [0.0; D],
-                pieces: 0,
-                euler_characteristic: 0,
-                boundary_loops: 0,
-            })
-            .collect();
-        for piece in self.pieces() {
-            let c = &mut components[comp(piece.index() as u32)];
+        let components = &mut part.components[first..];
+        // Faces and bisector edges, area and centroid.
+        for (local, piece) in self.pieces_of_seed(seed as usize).enumerate() {
+            let c = &mut components[s.component[local] as usize];
             c.pieces += 1;
-            c.euler_characteristic += 1 - bisector_edges[piece.index()];
+            c.euler_characteristic += 1 - s.bisector_edges[local];
             let p0 = piece.point(0);
+            let mut p1 = piece.point(1);
             for v in 1..piece.len().saturating_sub(1) {
-                let (p1, p2) = (piece.point(v), piece.point(v + 1));
+                let p2 = piece.point(v + 1);
                 let area = crate::piece::chart_cross(
                     piece.barycentric(0),
                     piece.barycentric(v),
@@ -238,98 +334,99 @@ impl<const D: usize> Diagram<'_, D> {
                 for d in 0..D {
                     c.centroid[d] += area * (p0[d] + p1[d] + p2[d]) / 3.0;
                 }
+                p1 = p2;
             }
         }
-        for c in &mut components {
+        for c in components.iter_mut() {
             if c.area > 0.0 {
                 for d in 0..D {
                     c.centroid[d] /= c.area;
                 }
             } else {
-                c.centroid = self.seeds()[c.seed as usize];
+                c.centroid = self.seeds()[seed as usize];
             }
         }
         // Distinct mesh-edge stretches are edges, distinct vertices are vertices.
         let mut g = 0;
-        while g < links.len() {
-            let key = links[g].0;
+        while g < s.links.len() {
+            let key = s.links[g].0;
             let mut h = g + 1;
-            while h < links.len() && links[h].0 == key {
+            while h < s.links.len() && s.links[h].0 == key {
                 h += 1;
             }
-            if key[2] != u32::MAX {
-                components[comp(links[g].1)].euler_characteristic -= 1;
+            if key[1] != u32::MAX {
+                components[s.component[s.links[g].1 as usize] as usize].euler_characteristic -= 1;
             }
             g = h;
         }
-        vertex_keys.sort_unstable();
-        vertex_keys.dedup_by(|a, b| a.0 == b.0);
-        for &(_, k) in &vertex_keys {
-            components[comp(k)].euler_characteristic += 1;
+        s.vertices.sort_unstable();
+        s.vertices.dedup_by(|a, b| a.0 == b.0);
+        for &(_, k) in &s.vertices {
+            components[s.component[k as usize] as usize].euler_characteristic += 1;
         }
-
         // Boundary loops: connected components of the boundary graph, per cell component.
+        let vertices = &s.vertices;
         let id = |key: &VertexKey| -> Option<u32> {
-            vertex_keys
+            vertices
                 .binary_search_by(|probe| probe.0.cmp(key))
                 .ok()
                 .map(|i| i as u32)
         };
-        let mut boundary_uf = UnionFind::new(vertex_keys.len());
-        let mut on_boundary = vec![false; vertex_keys.len()];
-        for (a, b, _) in &boundary_edges {
+        s.boundary_uf.reset(vertices.len());
+        s.on_boundary.clear();
+        s.on_boundary.resize(vertices.len(), false);
+        for (a, b, _) in &s.boundary {
             if let (Some(a), Some(b)) = (id(a), id(b)) {
-                boundary_uf.union(a, b);
-                on_boundary[a as usize] = true;
-                on_boundary[b as usize] = true;
+                s.boundary_uf.union(a, b);
+                s.on_boundary[a as usize] = true;
+                s.on_boundary[b as usize] = true;
             }
         }
-        for v in 0..vertex_keys.len() as u32 {
-            if on_boundary[v as usize] && boundary_uf.find(v) == v {
-                components[comp(vertex_keys[v as usize].1)].boundary_loops += 1;
+        for v in 0..vertices.len() as u32 {
+            if s.on_boundary[v as usize] && s.boundary_uf.find(v) == v {
+                let k = vertices[v as usize].1;
+                components[s.component[k as usize] as usize].boundary_loops += 1;
             }
         }
-
-        // Voronoi arcs: segments of a pair continue through shared edge–bisector points.
-        segments.sort_unstable_by_key(|s| s.0);
-        let mut edges = Vec::new();
+        // Voronoi arcs towards larger seeds: segments of a pair continue through shared
+        // edge–bisector points.
+        s.segments.sort_unstable_by_key(|e| e.0);
         let mut g = 0;
-        while g < segments.len() {
-            let pair = segments[g].0;
+        while g < s.segments.len() {
+            let j = s.segments[g].0;
             let mut h = g + 1;
-            while h < segments.len() && segments[h].0 == pair {
+            while h < s.segments.len() && s.segments[h].0 == j {
                 h += 1;
             }
-            edges.push(arcs_of(pair, &segments[g..h]));
+            part.edges.push(arcs_of(
+                [seed, j],
+                &s.segments[g..h],
+                &mut s.arc_ends,
+                &mut s.arc_uf,
+                &mut s.arc_open,
+            ));
             g = h;
-        }
-
-        let mut component_offsets = vec![0u32; self.seeds().len() + 1];
-        for c in &components {
-            component_offsets[c.seed as usize + 1] += 1;
-        }
-        for s in 0..self.seeds().len() {
-            component_offsets[s + 1] += component_offsets[s];
-        }
-        Combinatorics {
-            components,
-            component_offsets,
-            edges,
-            dual_triangles,
         }
     }
 }
 
-/// Arcs of one seed pair from its segments `(pair, start, end)`.
-fn arcs_of(pair: [u32; 2], segments: &[([u32; 2], VertexKey, VertexKey)]) -> VoronoiEdge {
-    let mut ends: Vec<(VertexKey, u32)> = Vec::with_capacity(2 * segments.len());
-    for (k, s) in segments.iter().enumerate() {
-        ends.push((s.1, k as u32));
-        ends.push((s.2, k as u32));
+/// Arcs of one seed pair from its segments `(j, start, end)`.
+fn arcs_of(
+    pair: [u32; 2],
+    segments: &[(u32, VertexKey, VertexKey)],
+    ends: &mut Vec<(VertexKey, u32)>,
+    uf: &mut UnionFind,
+    open: &mut Vec<bool>,
+) -> VoronoiEdge {
+    ends.clear();
+    for (k, e) in segments.iter().enumerate() {
+        ends.push((e.1, k as u32));
+        ends.push((e.2, k as u32));
     }
     ends.sort_unstable();
-    let mut uf = UnionFind::new(segments.len());
-    let mut open = vec![false; segments.len()];
+    uf.reset(segments.len());
+    open.clear();
+    open.resize(segments.len(), false);
     let mut g = 0;
     while g < ends.len() {
         let mut h = g + 1;
@@ -347,17 +444,19 @@ fn arcs_of(pair: [u32; 2], segments: &[([u32; 2], VertexKey, VertexKey)]) -> Vor
         }
         g = h;
     }
-    let mut arcs = 0;
-    let mut arc_open = vec![false; segments.len()];
+    // An arc is open when any of its segments is.
     for k in 0..segments.len() as u32 {
         let r = uf.find(k);
-        arc_open[r as usize] |= open[k as usize];
+        if open[k as usize] {
+            open[r as usize] = true;
+        }
     }
+    let mut arcs = 0;
     let mut closed = 0;
     for k in 0..segments.len() as u32 {
         if uf.find(k) == k {
             arcs += 1;
-            if !arc_open[k as usize] {
+            if !open[k as usize] {
                 closed += 1;
             }
         }

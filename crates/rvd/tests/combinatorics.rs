@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::reference;
 use common::*;
 use meniscus_mesh::TriMesh;
 use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface};
@@ -226,4 +227,98 @@ fn combinatorics_cases() {
             dual_triangles: Some(0),
         },
     );
+}
+
+/// The kernel's seed-by-seed combinatorics agree with the global reference: the same
+/// components (counts, Euler characteristics, loops exactly; areas and centroids to 1e-9 of
+/// the surface's scale), the same edges and arcs, the same dual triangles.
+fn check_reference<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>]) {
+    let rvd = RestrictedVoronoi::new(surface, seeds, &RvdConfig::default()).unwrap();
+    let diagram = rvd.diagram();
+    let comb = diagram.combinatorics();
+    let (components, edges, duals) = reference::reference_combinatorics(&diagram);
+    let area_scale = surface.area();
+    let length_scale = area_scale.sqrt();
+    assert_eq!(
+        comb.components.len(),
+        components.len(),
+        "{name}: components"
+    );
+    for (got, want) in comb.components.iter().zip(&components) {
+        assert_eq!(
+            (
+                got.seed,
+                got.pieces,
+                got.euler_characteristic,
+                got.boundary_loops
+            ),
+            (
+                want.seed,
+                want.pieces,
+                want.euler_characteristic,
+                want.boundary_loops
+            ),
+            "{name}: a component of seed {}",
+            want.seed
+        );
+        assert!(
+            (got.area - want.area).abs() <= 1e-9 * area_scale,
+            "{name}: area of a component of seed {}",
+            want.seed
+        );
+        for d in 0..D {
+            assert!(
+                (got.centroid[d] - want.centroid[d]).abs() <= 1e-9 * length_scale,
+                "{name}: centroid of a component of seed {}",
+                want.seed
+            );
+        }
+    }
+    for s in 0..seeds.len() {
+        assert!(
+            comb.components_of(s).iter().all(|c| c.seed as usize == s),
+            "{name}: components_of({s})"
+        );
+    }
+    assert_eq!(comb.edges, edges, "{name}: Voronoi edges");
+    let got: Vec<([u32; 3], u32)> = comb
+        .dual_triangles
+        .iter()
+        .map(|t| (t.seeds, t.triangle))
+        .collect();
+    let want: Vec<([u32; 3], u32)> = duals.iter().map(|t| (t.seeds, t.triangle)).collect();
+    assert_eq!(got, want, "{name}: dual triangles");
+}
+
+#[test]
+fn seedwise_combinatorics_match_the_global_reference() {
+    // Well-sampled and coarse (cells with several components and rings), noisy, a cube's
+    // corners (cospherical), in 3-D and lifted to 6-D.
+    let cases = [
+        ("sphere", sphere(12), 400, 0.0),
+        ("coarse torus", torus(0.15), 12, 0.0),
+        ("torus", torus(0.15), 300, 0.01),
+        ("bumpy", bumpy(0.2, 7), 150, 0.02),
+    ];
+    for (name, mesh, count, offset) in cases {
+        let surface = Surface::from_mesh(&mesh).unwrap();
+        let (points, normals) = surface_points(&mesh, count, offset, 3);
+        check_reference(name, &surface, &to_points3(&points));
+        let lifted = Surface::lifted(&mesh, 0.3).unwrap();
+        let seeds = meniscus_rvd::lift_seeds(&points, &normals, 0.3).unwrap();
+        check_reference(&format!("{name}, 6-D"), &lifted, &seeds);
+    }
+    let mesh = cube(4);
+    let surface = Surface::from_mesh(&mesh).unwrap();
+    let corners: Vec<Point<3>> = (0..8)
+        .map(|c| {
+            let [lo, hi] = [0.0, 1.0];
+            [
+                if c & 1 == 0 { lo } else { hi },
+                if c & 2 == 0 { lo } else { hi },
+                if c & 4 == 0 { lo } else { hi },
+            ]
+        })
+        .collect();
+    check_reference("cube corners", &surface, &corners);
 }

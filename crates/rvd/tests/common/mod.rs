@@ -2,6 +2,8 @@
 #![allow(dead_code)]
 #![allow(clippy::needless_range_loop)]
 
+pub mod reference;
+
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::rng::SplitMix64;
