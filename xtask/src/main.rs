@@ -4,6 +4,7 @@
 //!   glTF frames and sequence, `metrics.csv`, volume plots and `summary.json`.
 //! - `check-gltf DIR`: runs the Khronos glTF-Validator on every `.glb` under DIR.
 //! - `bench advection [--out FILE]`: advection throughput, written as JSON.
+//! - `remesh-table [--quick] [--out DIR]`: the remeshing quality table of issue 4.
 //!
 //! This is the one place that prints, reads the environment and writes files; the library
 //! crates return values and reports.
@@ -14,6 +15,7 @@ mod bench;
 mod check_gltf;
 mod plot;
 mod remesh;
+mod remesh_table;
 mod render;
 mod run;
 mod scenario;
@@ -39,10 +41,18 @@ commands:
       validate every .glb under DIR with the Khronos glTF-Validator (installed on first use
       into tools/gltf-validator/node_modules); fails on any error or warning
   remesh IN OUT --vertices N [--lloyd K] [--newton M] [--anisotropy S] [--seed N]
-      remesh a surface (OBJ, PLY; OUT also .glb) by restricted CVT: K Lloyd (default 5) and
+         [--sampling random|stratified]
+      remesh a surface (OBJ, PLY; OUT also .glb) by restricted CVT from N seeds drawn
+      stratified (default) or random by area: K Lloyd (default 5) and
       M L-BFGS (default 30) iterations, isotropic or, with S > 0, anisotropic (geogram's
       anisotropy option: s = 0.02 S times the bounding-box diagonal); prints quality, the
       Hausdorff distance and the time of each phase
+  remesh-table [--quick] [--out DIR] [--sampling random|stratified]
+      remesh an icosphere, a torus, a dumbbell and a bumpy noisy blob (about 300,000
+      triangles) to 1k, 10k and 100k vertices (5 Lloyd + 30 L-BFGS), check each output
+      (closed, oriented, manifold, genus, vertices on the input) and compare anisotropic with
+      isotropic remeshing on a thin ellipsoid and the dumbbell; writes DIR (default
+      out/remesh-table/): remeshing.md, remeshing.json. --quick: coarse and small (CI)
   generate SURFACE OUT
       write a generated surface (OBJ or PLY), SURFACE written as in a scenario file, e.g.
       'Sphere(center: (0, 0, 0), radius: 1, mean_edge: 0.01)' or 'Torus((center: (0, 0, 0),
@@ -147,6 +157,9 @@ fn main() -> ExitCode {
         }),
         "bench" => Args::parse(rest, &[]).and_then(|args| bench::command(&args)),
         "remesh" => Args::parse(rest, &[]).and_then(|args| remesh::command(&args)),
+        "remesh-table" => {
+            Args::parse(rest, &["quick"]).and_then(|args| remesh_table::command(&args))
+        }
         "validate" => Args::parse(rest, &["quick"]).and_then(|args| validate::command(&args)),
         "generate" => Args::parse(rest, &[]).and_then(|args| {
             args.only(&[])?;

@@ -1,11 +1,13 @@
 //! `cargo xtask remesh IN OUT --vertices N`: a surface remeshed by restricted CVT, with a
 //! table of input and output quality, the Hausdorff distance between them and the time of
-//! each phase.
+//! each phase. The N seeds are drawn on the input stratified by area (`--sampling random`
+//! for independent points, geogram's start).
 
 use std::path::Path;
 use std::time::Instant;
 
-use meniscus_cvt::{CvtConfig, Dimension, random_surface_points};
+use glam::DVec3;
+use meniscus_cvt::{CvtConfig, Dimension, random_surface_points, stratified_surface_points};
 use meniscus_io::gltf::write_frame_glb;
 use meniscus_io::{FrameInfo, GltfConfig, ReadOptions};
 use meniscus_mesh::measures::SurfaceMeasures;
@@ -18,9 +20,56 @@ use crate::Args;
 /// geogram's `anisotropy` option is scaled by this to give `s / diagonal`.
 pub const GEOGRAM_ANISOTROPY_SCALE: f64 = 0.02;
 
+/// How the initial seeds are drawn on the input surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Sampling {
+    /// Independent uniform points ([`random_surface_points`]): geogram's start.
+    Random,
+    /// Uniform points in equal-area strata along a Hilbert curve
+    /// ([`stratified_surface_points`]): no clumps, a lower energy after the same iterations.
+    Stratified,
+}
+
+impl Sampling {
+    /// Reads `random` or `stratified`.
+    pub fn parse(name: &str) -> Result<Self, String> {
+        match name {
+            "random" => Ok(Self::Random),
+            "stratified" => Ok(Self::Stratified),
+            other => Err(format!(
+                "--sampling: {other:?} is neither random nor stratified"
+            )),
+        }
+    }
+
+    /// The name [`Sampling::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Random => "random",
+            Self::Stratified => "stratified",
+        }
+    }
+
+    /// `count` seeds on `mesh` drawn from `seed`.
+    pub fn draw(self, mesh: &TriMesh, count: usize, seed: u64) -> Result<Vec<DVec3>, String> {
+        match self {
+            Self::Random => random_surface_points(mesh, count, seed),
+            Self::Stratified => stratified_surface_points(mesh, count, seed),
+        }
+        .map_err(|e| e.to_string())
+    }
+}
+
 /// Entry point of `cargo xtask remesh`.
 pub fn command(args: &Args) -> Result<(), String> {
-    args.only(&["vertices", "lloyd", "newton", "anisotropy", "seed"])?;
+    args.only(&[
+        "vertices",
+        "lloyd",
+        "newton",
+        "anisotropy",
+        "seed",
+        "sampling",
+    ])?;
     let [input, output] = [0, 1].map(|k| args.positional.get(k).map(Path::new));
     let (Some(input), Some(output)) = (input, output) else {
         return Err("remesh needs IN and OUT paths".into());
@@ -43,6 +92,9 @@ pub fn command(args: &Args) -> Result<(), String> {
         }
     }
     let seed = args.parsed::<u64>("seed")?.unwrap_or(1);
+    let sampling = args
+        .value("sampling")
+        .map_or(Ok(Sampling::Stratified), Sampling::parse)?;
     let config = RemeshConfig {
         cvt,
         ..RemeshConfig::default()
@@ -51,7 +103,7 @@ pub fn command(args: &Args) -> Result<(), String> {
     let started = Instant::now();
     let mesh = meniscus_io::read_mesh(input, &ReadOptions::default()).map_err(|e| e.to_string())?;
     let read_seconds = started.elapsed().as_secs_f64();
-    let seeds = random_surface_points(&mesh, vertices, seed).map_err(|e| e.to_string())?;
+    let seeds = sampling.draw(&mesh, vertices, seed)?;
     let remeshed = remesh(&mesh, &seeds, &config).map_err(|e| e.to_string())?;
     let t = Instant::now();
     let hausdorff = hausdorff_distance(&mesh, &remeshed.mesh).map_err(|e| e.to_string())?;

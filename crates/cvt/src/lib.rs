@@ -9,7 +9,8 @@
 //! - [`CvtDomain`]: the lower level (one RVD evaluation, one Lloyd step, one L-BFGS run,
 //!   placing seeds on the surface), for callers that drive the phases themselves.
 //! - [`SurfaceProjector`]: nearest points on a mesh through a BVH, reusable by other crates.
-//! - [`random_surface_points`]: seeds drawn uniformly by area.
+//! - [`random_surface_points`], [`stratified_surface_points`]: seeds drawn uniformly by
+//!   area, independently or in equal-area strata along a Hilbert curve (the better start).
 //!
 //! Everything is a value passed in and out: no global state. Results are the same bits for
 //! any number of threads (the RVD reduces in a fixed order, projections are per seed, the
@@ -31,4 +32,4 @@ pub use lbfgs::{CACHE_ENTRIES, EnergyProblem, LbfgsOutcome, LbfgsSettings};
 pub use optimise::{optimise, optimise_on};
 pub use projector::{PAD_RELATIVE, Projection, SurfaceProjector, closest_on_triangle};
 pub use report::{CvtReport, IterationRecord, Phase, PhaseReport};
-pub use sampling::random_surface_points;
+pub use sampling::{random_surface_points, stratified_surface_points};

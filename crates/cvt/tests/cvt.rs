@@ -13,6 +13,7 @@ use glam::DVec3;
 use meniscus_cvt::{
     CvtConfig, CvtDomain, CvtError, Density, Dimension, EnergyProblem, LbfgsSettings, StopRules,
     SurfaceProjector, closest_on_triangle, optimise, random_surface_points,
+    stratified_surface_points,
 };
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::rng::SplitMix64;
@@ -231,6 +232,116 @@ fn random_seeds_are_on_the_surface_uniform_by_area_and_reproducible() {
     ));
 }
 
+#[test]
+fn stratified_seeds_are_on_the_surface_uniform_by_area_evenly_spread_and_reproducible() {
+    // Two triangles of areas 1/2 and 3/2: the small one is a quarter of the area, so exactly
+    // a quarter of the strata (to one, for rounding) fall in it.
+    let mesh = TriMesh::new_unchecked(
+        vec![
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::Y,
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(3.0, 0.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ],
+        vec![[0, 1, 2], [3, 4, 5]],
+    );
+    let n = 20_000;
+    let points = stratified_surface_points(&mesh, n, 42).expect("points");
+    assert_eq!(points.len(), n);
+    let first = points.iter().filter(|p| p.z < 0.5).count();
+    assert!(
+        first.abs_diff(n / 4) <= 1,
+        "{first} points in the small triangle"
+    );
+    let mean = points
+        .iter()
+        .filter(|p| p.z > 0.5)
+        .fold(DVec3::ZERO, |s, p| s + *p)
+        / (n - first) as f64;
+    assert!(
+        mean.distance(DVec3::new(1.0, 1.0 / 3.0, 1.0)) < 0.02,
+        "mean {mean}"
+    );
+    assert_eq!(
+        points,
+        stratified_surface_points(&mesh, n, 42).expect("again")
+    );
+    assert_ne!(
+        points,
+        stratified_surface_points(&mesh, n, 43).expect("other seed")
+    );
+
+    // On a sphere of triangles smaller than the seeds' spacing (the remeshing case): on the
+    // surface; each octant (equal areas by the icosahedron's symmetry) gets its share to
+    // within a few points, where independent points deviate by sqrt(n p (1 - p)) ≈ 30; and
+    // the normalised energy starts far below random's 0.318.
+    let sphere = shape("sphere64");
+    let center = DVec3::ZERO;
+    let projector = SurfaceProjector::new(&sphere).expect("projector");
+    let n = 8000;
+    let counts = |points: &[DVec3]| {
+        let mut octants = [0usize; 8];
+        for p in points {
+            let d = *p - center;
+            octants[usize::from(d.x > 0.0)
+                + 2 * usize::from(d.y > 0.0)
+                + 4 * usize::from(d.z > 0.0)] += 1;
+        }
+        octants
+            .iter()
+            .map(|&c| c.abs_diff(n / 8))
+            .max()
+            .unwrap_or(0)
+    };
+    let stratified = stratified_surface_points(&sphere, n, 1).expect("points");
+    let random = random_surface_points(&sphere, n, 1).expect("points");
+    eprintln!(
+        "octant deviations from n/8 at n = {n}: stratified {}, random {}",
+        counts(&stratified),
+        counts(&random)
+    );
+    assert!(
+        counts(&stratified) <= 10,
+        "stratified octants off by {}",
+        counts(&stratified)
+    );
+    for p in &stratified {
+        let d = projector
+            .project(*p)
+            .expect("finite")
+            .distance_squared
+            .sqrt();
+        assert!(
+            d < 1e-14 * diagonal(&sphere),
+            "sample {p} off the surface by {d}"
+        );
+    }
+    let domain = CvtDomain::isotropic(&sphere).expect("domain");
+    let start = |points: &[DVec3]| {
+        let seeds: Vec<Point<3>> = points.iter().map(|p| p.to_array()).collect();
+        domain.normalised_energy(domain.evaluate(&seeds).expect("rvd").energy, points.len())
+    };
+    let (e_stratified, e_random) = (start(&stratified), start(&random));
+    eprintln!("starting F·N/A²: stratified {e_stratified:.4}, random {e_random:.4}");
+    assert!(
+        e_stratified < 0.26 && e_random > 0.30,
+        "{e_stratified} {e_random}"
+    );
+
+    let flat = TriMesh::new_unchecked(vec![DVec3::ZERO, DVec3::X, DVec3::X], vec![[0, 1, 2]]);
+    assert!(matches!(
+        stratified_surface_points(&flat, 3, 1),
+        Err(CvtError::DegenerateMesh { .. })
+    ));
+    let empty = TriMesh::new_unchecked(vec![], vec![]);
+    assert!(matches!(
+        stratified_surface_points(&empty, 3, 1),
+        Err(CvtError::EmptyMesh)
+    ));
+}
+
 // ---------------------------------------------------------------------------------------
 // Lloyd.
 
@@ -446,18 +557,28 @@ fn lbfgs_reaches_100_lloyd_iterations_with_fewer_evaluations() {
     }
 }
 
-/// Normalised energy after 5 Lloyd + 30 L-BFGS, against a bound.
-fn check_normalised_energy(name: &str, mesh: &TriMesh, n: usize, bound: f64) {
-    let seeds = random_surface_points(mesh, n, 77).expect("seeds");
+/// Normalised energy after 5 Lloyd + 30 L-BFGS from random or stratified seeds, against a
+/// bound.
+fn check_normalised_energy(name: &str, mesh: &TriMesh, n: usize, stratified: bool, bound: f64) {
+    let (seeds, sampling, start) = if stratified {
+        let seeds = stratified_surface_points(mesh, n, 77).expect("seeds");
+        (seeds, "stratified", 0.2..0.26)
+    } else {
+        (
+            random_surface_points(mesh, n, 77).expect("seeds"),
+            "random",
+            0.30..0.33,
+        )
+    };
     let (_, report) = optimise(mesh, seeds, &config(5, 30)).expect("optimise");
     let first = report.iterations[0].normalised_energy;
     let last = report.final_normalised_energy.expect("evaluated");
     eprintln!(
-        "{name}, {n} seeds: F·N/A² {first:.5} (random) → {last:.5} after 5 Lloyd + 30 L-BFGS"
+        "{name}, {n} seeds: F·N/A² {first:.5} ({sampling}) → {last:.5} after 5 Lloyd + 30 L-BFGS"
     );
     assert!(
-        (0.30..0.33).contains(&first),
-        "{name}: random seeds give {first}"
+        start.contains(&first),
+        "{name}: {sampling} seeds give {first}"
     );
     assert!(last <= bound, "{name}: {last} above {bound}");
 }
@@ -467,9 +588,12 @@ fn normalised_energy_after_5_lloyd_and_30_lbfgs() {
     // geogram reaches 0.1624 after 5 Lloyd + 30 Newton iterations (issue 4); regular planar
     // hexagons give 0.1604. The figure depends on the random start by about ±1e-4: this
     // start reaches 0.16232; others measured 0.1623–0.1625 at 2k–30k seeds.
-    check_normalised_energy("sphere", &shape("sphere64"), 2000, 0.1624);
+    check_normalised_energy("sphere", &shape("sphere64"), 2000, false, 0.1624);
+    check_normalised_energy("sphere", &shape("sphere64"), 2000, true, 0.1624);
     if slow() {
-        check_normalised_energy("sphere", &shape("sphere64"), 10_000, 0.1626);
+        check_normalised_energy("sphere", &shape("sphere64"), 10_000, false, 0.1626);
+        check_normalised_energy("sphere", &shape("sphere64"), 10_000, true, 0.1624);
+        check_normalised_energy("torus", &shape("torus_fine"), 10_000, true, 0.1624);
     }
 }
 
