@@ -113,20 +113,40 @@ impl UnionFind {
     }
 }
 
-/// A vertex key within one seed's cell: `[kind, a, b, c]` with kind 0 = corner `[v]`,
-/// 1 = edge point `[va, vb, j]` (mesh edge by sorted vertex indices), 2 = triple point
-/// `[triangle, j, k]`.
-type VertexKey = [u32; 4];
+/// A vertex key within one seed's cell, packed so that keys sort as integers: kind 0 =
+/// corner `v`, 1 = edge point `(va, vb, j)` (mesh edge by sorted vertex indices), 2 = triple
+/// point `(triangle, j, k)`, as `kind · 2⁹⁶ + a · 2⁶⁴ + b · 2³² + c`.
+type VertexKey = u128;
+
+/// The kind of a vertex key (see [`VertexKey`]).
+fn key_kind(key: VertexKey) -> u32 {
+    (key >> 96) as u32
+}
+
+fn pack(kind: u32, a: u32, b: u32, c: u32) -> VertexKey {
+    (kind as u128) << 96 | (a as u128) << 64 | (b as u128) << 32 | c as u128
+}
 
 fn vertex_key(triangle: u32, tri: [u32; 3], label: VertexLabel) -> VertexKey {
     match label {
-        VertexLabel::Corner { vertex, .. } => [0, vertex, 0, 0],
+        VertexLabel::Corner { vertex, .. } => pack(0, vertex, 0, 0),
         VertexLabel::EdgeBisector { edge, neighbour } => {
             let (a, b) = mesh_edge(tri, edge);
-            [1, a, b, neighbour]
+            pack(1, a, b, neighbour)
         }
-        VertexLabel::TriplePoint { neighbours: [j, k] } => [2, triangle, j, k],
+        VertexLabel::TriplePoint { neighbours: [j, k] } => pack(2, triangle, j, k),
     }
+}
+
+/// A link key: a stretch of mesh edge `(a, b)` as `a · 2³² + b`, or a corner `v` as
+/// `v · 2³² + CORNER_LINK`.
+type LinkKey = u64;
+
+/// The second half of a corner's link key (no mesh vertex has this index).
+const CORNER_LINK: u32 = u32::MAX;
+
+fn link(a: u32, b: u32) -> LinkKey {
+    (a as u64) << 32 | b as u64
 }
 
 fn mesh_edge(tri: [u32; 3], edge: u8) -> (u32, u32) {
@@ -150,11 +170,11 @@ struct Part<const D: usize> {
 /// Per-worker buffers, reused from seed to seed.
 #[derive(Default)]
 struct Scratch {
-    /// Connectivity keys of pieces: `[a, b]` for a stretch of mesh edge `(a, b)`, `[v, MAX]`
-    /// for a corner vertex; with the local piece index.
-    links: Vec<([u32; 2], u32)>,
-    /// Mesh-edge stretches `[a, b]` with their end points and local piece.
-    stretches: Vec<([u32; 2], VertexKey, VertexKey, u32)>,
+    /// Connectivity keys of pieces (stretches of mesh edges and corners) with the local
+    /// piece index.
+    links: Vec<(LinkKey, u32)>,
+    /// Mesh-edge stretches with their end points and local piece.
+    stretches: Vec<(LinkKey, VertexKey, VertexKey, u32)>,
     /// Boundary edges of the cell (bisector edges and surface-boundary stretches).
     boundary: Vec<(VertexKey, VertexKey, u32)>,
     /// Distinct vertices with the local piece of their first occurrence.
@@ -241,7 +261,9 @@ impl<const D: usize> Diagram<'_, D> {
                 let label = piece.label(v);
                 s.vertices.push((key, local));
                 match label {
-                    VertexLabel::Corner { vertex, .. } => s.links.push(([vertex, u32::MAX], local)),
+                    VertexLabel::Corner { vertex, .. } => {
+                        s.links.push((link(vertex, CORNER_LINK), local))
+                    }
                     VertexLabel::TriplePoint { neighbours: [j, l] } if seed < j && seed < l => {
                         part.dual_triangles.push(DualTriangle {
                             seeds: [seed, j, l],
@@ -255,8 +277,8 @@ impl<const D: usize> Diagram<'_, D> {
                 match piece.edge_support(v) {
                     EdgeSupport::TriangleEdge(e) => {
                         let (a, b) = mesh_edge(tri, e);
-                        s.links.push(([a, b], local));
-                        s.stretches.push(([a, b], key, next, local));
+                        s.links.push((link(a, b), local));
+                        s.stretches.push((link(a, b), key, next, local));
                     }
                     EdgeSupport::Bisector(j) => {
                         bisectors += 1;
@@ -354,7 +376,7 @@ impl<const D: usize> Diagram<'_, D> {
             while h < s.links.len() && s.links[h].0 == key {
                 h += 1;
             }
-            if key[1] != u32::MAX {
+            if key as u32 != CORNER_LINK {
                 components[s.component[s.links[g].1 as usize] as usize].euler_characteristic -= 1;
             }
             g = h;
@@ -434,7 +456,7 @@ fn arcs_of(
             h += 1;
         }
         // A triple point, or an edge point seen once (surface boundary), ends an arc.
-        if ends[g].0[0] == 2 || h == g + 1 {
+        if key_kind(ends[g].0) == 2 || h == g + 1 {
             for e in &ends[g..h] {
                 open[e.1 as usize] = true;
             }
