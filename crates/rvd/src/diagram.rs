@@ -90,13 +90,21 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                 acc.keys.iter().copied().zip(values).collect()
             })
             .collect();
-        let mut total = vec![integrator.zero(); n];
-        for part in &partials {
+        // A seed's first partial moves in (most cells lie in one block: no copy, no merge);
+        // later ones merge in block order.
+        let mut total: Vec<Option<I::Value>> = vec![None; n];
+        for part in partials {
             for (seed, value) in part {
-                integrator.merge(&mut total[*seed as usize], value);
+                match &mut total[seed as usize] {
+                    Some(sum) => integrator.merge(sum, &value),
+                    empty => *empty = Some(value),
+                }
             }
         }
         total
+            .into_iter()
+            .map(|v| v.unwrap_or_else(|| integrator.zero()))
+            .collect()
     }
 
     /// Mass, centroid, energy and gradient of every cell in one pass (no density).
