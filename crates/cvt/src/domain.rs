@@ -196,6 +196,7 @@ impl<const D: usize> CvtDomain<D> {
         let t2 = Instant::now();
         Ok(LloydStep {
             seeds,
+            centroids: moments.centroids,
             energy: moments.energy,
             gradient_norm: gradient_norm(&moments.gradient),
             rvd_seconds: (t1 - t0).as_secs_f64(),
@@ -209,6 +210,11 @@ impl<const D: usize> CvtDomain<D> {
 pub struct LloydStep<const D: usize> {
     /// The moved seeds, on the surface.
     pub seeds: Vec<Point<D>>,
+    /// The cell centroids they are the projections of (an empty cell's centroid is its
+    /// seed). A centroid is the minimiser of its cell's energy over all of `R^D`, so these
+    /// have a lower energy than [`LloydStep::seeds`] for the same cells: [`crate::optimise`]
+    /// starts L-BFGS from them.
+    pub centroids: Vec<Point<D>>,
     /// Energy of the seeds before the step.
     pub energy: f64,
     /// Gradient norm before the step.

@@ -13,8 +13,9 @@
 //!
 //! **Drift.** Seeds are free points of `R^D` during L-BFGS: they drift off the surface (in
 //! 3-D a CVT's centroids lie slightly inside a convex surface), as geogram lets them; the
-//! diagram stays well defined for any seeds. [`crate::optimise`] projects them back onto the
-//! surface at the end.
+//! diagram stays well defined for any seeds. [`crate::optimise`] starts L-BFGS from the last
+//! Lloyd step's centroids (already off the surface, where the seeds are going) and projects
+//! the result back onto the surface at the end.
 
 use std::cell::RefCell;
 use std::collections::VecDeque;

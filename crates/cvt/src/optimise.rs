@@ -11,9 +11,10 @@ use crate::{CvtConfig, CvtDomain, CvtError, Dimension, LbfgsSettings};
 
 /// Optimises `seeds` (3-D points, normally on the mesh) into a centroidal Voronoi
 /// tessellation of `mesh`: `config.lloyd_iterations` Lloyd steps, then
-/// `config.lbfgs_iterations` L-BFGS iterations, in 3-D or in the 6-D lifted space. The
-/// seeds are first projected onto the mesh (and lifted in 6-D); every output seed is a point
-/// of the mesh (the nearest to where the optimiser left it), in input order.
+/// `config.lbfgs_iterations` L-BFGS iterations from the last Lloyd step's cell centroids,
+/// in 3-D or in the 6-D lifted space. The seeds are first projected onto the mesh (and
+/// lifted in 6-D); every output seed is a point of the mesh (the nearest to where the
+/// optimiser left it), in input order.
 ///
 /// Fails on a bad configuration, no seed, a non-finite seed (naming it), an empty or
 /// degenerate mesh, a density of the wrong length, or an RVD error.
@@ -86,6 +87,8 @@ fn run<const D: usize>(
     // Lloyd: record k is the state before step k.
     let stop = config.stop;
     let (mut e0, mut g0, mut e_prev) = (0.0, 0.0, f64::INFINITY);
+    // The centroids of the last step taken: where L-BFGS starts (see below).
+    let mut centroids: Option<Vec<Point<D>>> = None;
     for k in 0..config.lloyd_iterations {
         let step = domain.lloyd_step(&lifted, &mut hints)?;
         evaluations += 1;
@@ -110,18 +113,24 @@ fn run<const D: usize>(
         }
         e_prev = step.energy;
         lifted = step.seeds;
+        centroids = Some(step.centroids);
         lloyd.iterations += 1;
     }
     lloyd.rvd_evaluations = evaluations;
     lloyd.seconds = start.elapsed().as_secs_f64();
 
-    // L-BFGS, then back onto the surface.
+    // L-BFGS, then back onto the surface. It starts from the last Lloyd step's centroids,
+    // not from their projections: L-BFGS lets the seeds leave the surface, and a CVT's
+    // centroids lie off it (inside a convex part), so starting on the surface would spend
+    // its first steps, and the curvature pairs they leave in its memory, on moving the
+    // seeds back. Measured on a 288,000-triangle sphere at 10k seeds, 5 Lloyd + 30 L-BFGS,
+    // three starts: F·N/A² 3e-5 lower, 0.3–0.7 points more vertices of valence 6.
     let mut lbfgs = PhaseReport::default();
     let mut termination = None;
     if config.lbfgs_iterations > 0 {
         let t0 = Instant::now();
         let outcome = domain.lbfgs(
-            lifted,
+            centroids.take().unwrap_or(lifted),
             &LbfgsSettings {
                 iterations: config.lbfgs_iterations,
                 memory: config.lbfgs_memory,

@@ -66,8 +66,8 @@ const HILBERT_BITS: u32 = 21;
 /// The clumps and holes of independent points are what 5 Lloyd and 30 L-BFGS iterations
 /// cannot fully undo: on meshes whose triangles are smaller than the points' spacing (the
 /// remeshing case) the normalised CVT energy `F · N / A²` starts near 0.24 instead of 0.318
-/// and, at 10k–100k seeds, ends about 2e-4 lower (0.1623 instead of 0.1625 on a sphere),
-/// with fewer irregular vertices. Inside a triangle holding several
+/// and, at 10k–100k seeds, ends about 2e-4 lower (0.16222–0.16231 instead of 0.16243 on a
+/// 288,000-triangle sphere), with more regular vertices. Inside a triangle holding several
 /// points they are independent. The same for the same `seed`. Fails like
 /// [`random_surface_points`].
 pub fn stratified_surface_points(

@@ -381,6 +381,48 @@ fn lloyd_never_increases_the_energy() {
     }
 }
 
+/// L-BFGS starts from the last Lloyd step's cell centroids, not from their projections:
+/// its first iterate has the energy of the centroids, which is below that of the projected
+/// seeds the Lloyd phase would otherwise hand over (the centroid minimises its cell's energy).
+fn check_lbfgs_starts_at_the_centroids(name: &str, seeds: usize) {
+    let mesh = shape(name);
+    let domain = CvtDomain::isotropic(&mesh).expect("domain");
+    let start = random_surface_points(&mesh, seeds, 5).expect("seeds");
+    let mut hints = vec![u32::MAX; seeds];
+    let mut p: Vec<Point<3>> = start.iter().map(|x| x.to_array()).collect();
+    p = domain.place_all(&p, &mut hints).expect("placed");
+    let mut last = None;
+    for _ in 0..3 {
+        let step = domain.lloyd_step(&p, &mut hints).expect("step");
+        p = step.seeds.clone();
+        last = Some(step);
+    }
+    let last = last.expect("three steps");
+    let at_centroids = domain.evaluate(&last.centroids).expect("rvd").energy;
+    let at_projections = domain.evaluate(&last.seeds).expect("rvd").energy;
+    let (_, report) = optimise(&mesh, start, &config(3, 1)).expect("optimise");
+    let first = report
+        .iterations
+        .iter()
+        .find(|r| r.phase == meniscus_cvt::Phase::Lbfgs)
+        .expect("an L-BFGS record");
+    assert!(
+        (first.energy - at_centroids).abs() <= 1e-12 * at_centroids,
+        "{name}: L-BFGS starts at F = {}, the centroids have {at_centroids}",
+        first.energy
+    );
+    assert!(
+        at_centroids < at_projections,
+        "{name}: centroids {at_centroids}, projections {at_projections}"
+    );
+}
+
+#[test]
+fn lbfgs_starts_at_the_last_lloyd_centroids() {
+    check_lbfgs_starts_at_the_centroids("sphere", 300);
+    check_lbfgs_starts_at_the_centroids("torus", 400);
+}
+
 // ---------------------------------------------------------------------------------------
 // Energy, gradient, cache.
 
@@ -574,7 +616,7 @@ fn check_normalised_energy(name: &str, mesh: &TriMesh, n: usize, stratified: boo
     let first = report.iterations[0].normalised_energy;
     let last = report.final_normalised_energy.expect("evaluated");
     eprintln!(
-        "{name}, {n} seeds: F·N/A² {first:.5} ({sampling}) → {last:.5} after 5 Lloyd + 30 L-BFGS"
+        "{name}, {n} seeds: F·N/A² {first:.5} ({sampling}) → {last:.6} after 5 Lloyd + 30 L-BFGS"
     );
     assert!(
         start.contains(&first),
@@ -585,13 +627,14 @@ fn check_normalised_energy(name: &str, mesh: &TriMesh, n: usize, stratified: boo
 
 #[test]
 fn normalised_energy_after_5_lloyd_and_30_lbfgs() {
-    // geogram reaches 0.1624 after 5 Lloyd + 30 Newton iterations (issue 4); regular planar
-    // hexagons give 0.1604. The figure depends on the random start by about ±1e-4: this
-    // start reaches 0.16232; others measured 0.1623–0.1625 at 2k–30k seeds.
+    // geogram reaches 0.1624 after 5 Lloyd + 30 Newton iterations from random seeds (issue
+    // 4); regular planar hexagons give 0.1604. The figure depends on the start by a few
+    // 1e-5. Measured here: 0.16232 (random) and 0.16237 (stratified) at 2000 seeds; at 10k
+    // 0.16249 (random), 0.16229 (stratified), torus 0.16221 (stratified).
     check_normalised_energy("sphere", &shape("sphere64"), 2000, false, 0.1624);
     check_normalised_energy("sphere", &shape("sphere64"), 2000, true, 0.1624);
     if slow() {
-        check_normalised_energy("sphere", &shape("sphere64"), 10_000, false, 0.1626);
+        check_normalised_energy("sphere", &shape("sphere64"), 10_000, false, 0.1625);
         check_normalised_energy("sphere", &shape("sphere64"), 10_000, true, 0.1624);
         check_normalised_energy("torus", &shape("torus_fine"), 10_000, true, 0.1624);
     }
