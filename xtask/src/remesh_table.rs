@@ -48,11 +48,6 @@ const GEOGRAM_MIN_VERTICES: usize = 10_000;
 /// `s = 0.02 × 2 = 0.04` times the bounding-box diagonal.
 const ANISOTROPY_OPTION: f64 = 2.0;
 
-/// The bisection of the anisotropic count stops when its bracket `[lo, hi]` has
-/// `hi / lo` at most this.
-const SEARCH_BRACKET: f64 = 1.1;
-/// The bisection's lowest count, as a fraction of the isotropic count.
-const SEARCH_LOWEST_FRACTION: f64 = 1.0 / 32.0;
 /// Never fewer seeds than this in the search.
 const SEARCH_MIN_SEEDS: usize = 40;
 
@@ -72,7 +67,7 @@ impl Scale {
     fn vertex_counts(self) -> &'static [usize] {
         match self {
             Scale::Full => &[1_000, 10_000, 100_000],
-            Scale::Quick => &[150, 500],
+            Scale::Quick => &[100, 400],
         }
     }
 
@@ -80,7 +75,24 @@ impl Scale {
     fn anisotropic_counts(self) -> &'static [usize] {
         match self {
             Scale::Full => &[2_000, 10_000],
-            Scale::Quick => &[300],
+            Scale::Quick => &[250],
+        }
+    }
+
+    /// The bisection of the anisotropic count stops when its bracket `[lo, hi]` has
+    /// `hi / lo` at most this.
+    fn search_bracket(self) -> f64 {
+        match self {
+            Scale::Full => 1.1,
+            Scale::Quick => 1.3,
+        }
+    }
+
+    /// The bisection's lowest count, as a fraction of the isotropic count (`1 / this`).
+    fn search_lowest_divisor(self) -> f64 {
+        match self {
+            Scale::Full => 32.0,
+            Scale::Quick => 8.0,
         }
     }
 }
@@ -99,10 +111,10 @@ fn generated(name: &str, mesh: Result<TriMesh, impl ToString>) -> Result<TriMesh
 
 /// The four shapes of the quality table.
 fn quality_shapes(scale: Scale) -> Result<Vec<Shape>, String> {
-    // Edge lengths giving about 300,000 triangles (full) or 3,000–6,000 (quick).
+    // Edge lengths giving about 300,000 triangles (full) or 2,500–4,000 (quick).
     let (frequency, edge, dumbbell_edge) = match scale {
         Scale::Full => (120, 0.0105, 0.0035),
-        Scale::Quick => (16, 0.08, 0.025),
+        Scale::Quick => (12, 0.1, 0.03),
     };
     Ok(vec![
         Shape {
@@ -154,7 +166,7 @@ fn dumbbell_params(target_edge: f64) -> DumbbellParams {
 fn anisotropic_shapes(scale: Scale) -> Result<Vec<Shape>, String> {
     let (ellipsoid_edge, dumbbell_edge) = match scale {
         Scale::Full => (0.006, 0.0035),
-        Scale::Quick => (0.03, 0.025),
+        Scale::Quick => (0.04, 0.03),
     };
     Ok(vec![
         Shape {
@@ -441,9 +453,11 @@ fn hausdorff_of(
 fn anisotropic_row(
     shape: &Shape,
     isotropic_seeds: usize,
-    sampling: Sampling,
+    config: &TableConfig,
     progress: &mut dyn FnMut(&str),
 ) -> Result<AnisotropicRow, String> {
+    let sampling = config.sampling;
+    let bracket = config.scale.search_bracket();
     let factor = GEOGRAM_ANISOTROPY_SCALE * ANISOTROPY_OPTION;
     let anisotropic = Dimension::Anisotropic { factor };
     let target = hausdorff_of(shape, isotropic_seeds, Dimension::Isotropic, sampling)?
@@ -466,13 +480,14 @@ fn anisotropic_row(
         (None, Some(isotropic_seeds))
     } else {
         let mut hi = isotropic_seeds;
-        let mut lo = ((isotropic_seeds as f64 * SEARCH_LOWEST_FRACTION).round() as usize)
+        let mut lo = ((isotropic_seeds as f64 / config.scale.search_lowest_divisor()).round()
+            as usize)
             .max(SEARCH_MIN_SEEDS)
             .min(hi);
         if probe(lo, &mut steps)? {
             (Some(lo), None)
         } else {
-            while hi as f64 > SEARCH_BRACKET * lo as f64 {
+            while hi as f64 > bracket * lo as f64 {
                 let mid = ((lo as f64 * hi as f64).sqrt().round() as usize).clamp(lo + 1, hi - 1);
                 if probe(mid, &mut steps)? {
                     hi = mid;
@@ -535,7 +550,7 @@ pub fn build_table(
     let mut anisotropic = Vec::new();
     for shape in anisotropic_shapes(config.scale)? {
         for &seeds in config.scale.anisotropic_counts() {
-            let row = anisotropic_row(&shape, seeds, config.sampling, progress)?;
+            let row = anisotropic_row(&shape, seeds, config, progress)?;
             progress(&format!(
                 "{}: anisotropic reaches isotropic's {:.3e} at {} seeds of {} (ratio {})",
                 row.shape,
@@ -634,11 +649,12 @@ pub fn markdown(table: &RemeshTable) -> String {
         "Anisotropic remeshing in the 6-D space `(x, s·n)` with s = {factor} × the diagonal \
          (geogram's `anisotropy={ANISOTROPY_OPTION}`), same iterations and sampling. For each \
          isotropic count, a geometric bisection between {} of it and \
-         the count itself (stopping at a bracket ratio of {SEARCH_BRACKET}) finds the \
+         the count itself (stopping at a bracket ratio of {}) finds the \
          smallest anisotropic count whose Hausdorff distance is at most the isotropic one; \
          the distance is not exactly monotone in the count, so the answer is a count that \
          reaches it above one that did not. Ratio = anisotropic count / isotropic count.\n",
-        format_args!("1/{}", (1.0 / SEARCH_LOWEST_FRACTION).round())
+        format_args!("1/{}", table.scale.search_lowest_divisor()),
+        table.scale.search_bracket()
     );
     let _ = writeln!(
         md,
@@ -778,7 +794,8 @@ mod tests {
             assert!(h <= r.isotropic_hausdorff_relative, "{r:?}");
             assert!(found <= r.isotropic_seeds, "{r:?}");
             if let Some(low) = r.bracket_low {
-                assert!(low < found && found as f64 <= SEARCH_BRACKET * low as f64 + 1.0);
+                let bracket = Scale::Quick.search_bracket();
+                assert!(low < found && found as f64 <= bracket * low as f64 + 1.0);
                 let at_low = r.steps.iter().find(|s| s.seeds == low).expect("probed");
                 assert!(
                     at_low
