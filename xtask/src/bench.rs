@@ -253,15 +253,16 @@ struct RemeshFigure {
     percent_valence_6: f64,
 }
 
-/// The 327,680-triangle sphere remeshed to 100k vertices, 5 Lloyd + 30 L-BFGS, once per
+/// The 327,680-triangle sphere remeshed to 100k vertices from stratified random seeds (the
+/// default of `cargo xtask remesh`), 5 Lloyd + 30 L-BFGS, once per
 /// thread count (each run takes seconds; host noise is reported by repeating the command).
 fn remesh(threads: &[usize]) -> Result<Vec<RemeshFigure>, String> {
-    use meniscus_cvt::{CvtConfig, random_surface_points};
+    use meniscus_cvt::{CvtConfig, stratified_surface_points};
     use meniscus_mesh::quality::QualityReport;
     use meniscus_pipeline::{RemeshConfig, remesh};
     const VERTICES: usize = 100_000;
     let mesh = icosphere(DVec3::ZERO, 1.0, 128);
-    let seeds = random_surface_points(&mesh, VERTICES, 1).map_err(|e| e.to_string())?;
+    let seeds = stratified_surface_points(&mesh, VERTICES, 1).map_err(|e| e.to_string())?;
     let config = RemeshConfig {
         cvt: CvtConfig {
             lloyd_iterations: 5,
