@@ -48,12 +48,22 @@ pub struct MetricsRow {
     pub rvd_evaluations: usize,
     /// Seeds inserted by the ball-property repair.
     pub seeds_inserted: usize,
+    /// The volume the volume stage aimed at (NaN without one).
+    pub volume_target: f64,
+    /// The field's flux integrated over the step (NaN when not computed).
+    pub flux_change: f64,
+    /// Smallest angle and mean radius ratio of the dual before volume optimisation (NaN
+    /// when the step did not remesh).
+    pub remeshed_min_angle_deg: f64,
+    /// See [`MetricsRow::remeshed_min_angle_deg`].
+    pub remeshed_mean_radius_ratio: f64,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
 mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds,\
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
-t_conformation,t_dual,t_volume,t_measure";
+t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
+remeshed_mean_radius_ratio";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -72,6 +82,10 @@ impl MetricsRow {
             volume_remeshed: mesh.signed_volume(),
             rvd_evaluations: 0,
             seeds_inserted: 0,
+            volume_target: f64::NAN,
+            flux_change: f64::NAN,
+            remeshed_min_angle_deg: f64::NAN,
+            remeshed_mean_radius_ratio: f64::NAN,
         }
     }
 
@@ -94,6 +108,16 @@ impl MetricsRow {
                 .remesh
                 .as_ref()
                 .map_or(0, |r| r.conformation.inserted.total()),
+            volume_target: report.volumes.target.unwrap_or(f64::NAN),
+            flux_change: report.volumes.flux.as_ref().map_or(f64::NAN, |f| f.change),
+            remeshed_min_angle_deg: report
+                .quality_remeshed
+                .as_ref()
+                .map_or(f64::NAN, |q| q.min_angle_deg),
+            remeshed_mean_radius_ratio: report
+                .quality_remeshed
+                .as_ref()
+                .map_or(f64::NAN, |q| q.mean_radius_ratio),
         }
     }
 
@@ -102,7 +126,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6}",
             self.step,
             self.time,
             self.vertices,
@@ -128,6 +152,11 @@ impl MetricsRow {
             self.timings.dual,
             self.timings.volume,
             self.timings.measure,
+            self.volume_target,
+            self.flux_change,
+            self.timings.flux,
+            self.remeshed_min_angle_deg,
+            self.remeshed_mean_radius_ratio,
         );
     }
 }

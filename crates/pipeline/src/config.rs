@@ -4,8 +4,23 @@ use meniscus_fields::Integrator;
 use meniscus_volume::VolumeConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::flux::TimeRule;
 use crate::remesh::RemeshConfig;
 use crate::sampling::EdgeBounds;
+
+/// The tracker's weight `μ` of the volume optimisation's smoothness term (dimensionless; see
+/// [`VolumeConfig::smoothing`], whose own default is `1e-4`).
+///
+/// On the Enright sheet near `t = 1.5`, where the surface bends within one edge length, the
+/// nearly unregularised minimiser asks about 1 % of the vertices for offsets of 0.2 edge
+/// lengths and more; the step limit, applied to the whole Gauss–Newton step, then throttles
+/// every vertex for their sake and about 14 % of the remeshing's volume loss is left over at
+/// each step (−8 % of the volume after 300 steps without a global target). At `μ = 0.01`
+/// about 3 % is left, the local volumes end at a lower RMS and the cost is the same. Larger
+/// weights (0.1) cap the offsets further and lower the smallest angle less, but leave the
+/// local volumes at a quarter of their RMS, and the Enright shape error at `t = 3` came out
+/// several times larger.
+pub const TRACKING_VOLUME_SMOOTHING: f64 = 0.01;
 
 /// Every parameter of a tracking step, with documented units and defaults.
 ///
@@ -42,8 +57,12 @@ pub struct RemeshingConfig {
     /// a remeshing from scratch (2 Lloyd and 8 L-BFGS iterations), since the seeds start
     /// from the previous, already optimised, surface.
     pub remesh: RemeshConfig,
-    /// Local volume optimisation (default on, with its defaults); `None` skips it.
+    /// Local volume optimisation (default on, with the defaults of [`VolumeConfig`] except
+    /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it.
     pub volume: Option<VolumeConfig>,
+    /// The volume the optimisation brings the new surface to (default
+    /// [`VolumeTarget::Flux`] with Simpson's rule). Ignored when `volume` is `None`.
+    pub volume_target: VolumeTarget,
     /// When to check the new surface's invariants (closed, oriented, manifold) beyond what
     /// the dual construction guarantees by itself (default: in debug builds).
     pub invariant_checks: InvariantChecks,
@@ -62,9 +81,46 @@ impl Default for RemeshingConfig {
         Self {
             edge_bounds: EdgeBounds::default(),
             remesh,
-            volume: Some(VolumeConfig::default()),
+            volume: Some(VolumeConfig {
+                smoothing: TRACKING_VOLUME_SMOOTHING,
+                ..VolumeConfig::default()
+            }),
+            volume_target: VolumeTarget::default(),
             invariant_checks: InvariantChecks::DebugBuilds,
             max_seeds: 4_000_000,
+        }
+    }
+}
+
+/// What enclosed volume the volume stage of a step aims at.
+///
+/// The local minimisation always drives each cell's volume between the new surface and the
+/// advected one `S_adv` to zero; this chooses what the total must then be, met by a uniform
+/// offset along the normals ([`VolumeConfig::target_volume`], which the tracker sets each step
+/// under [`VolumeTarget::Flux`] and which must then be left unset).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum VolumeTarget {
+    /// The volume of `S_adv` (no global offset, or the fixed
+    /// [`VolumeConfig::target_volume`] when one is set). Advecting only the vertices loses or
+    /// gains, at every step, the volume between the flow's curved image of each triangle and
+    /// the flat triangle through the advected vertices; this target keeps that error (a
+    /// tenth of a percent or more of the volume over the 300 steps of the Enright test).
+    Advected,
+    /// The volume before the step plus the flux of the field through the surface integrated
+    /// over the step (module [`crate::flux`]): the flow's own volume change, right for
+    /// divergence-free and compressible fields alike, without the vertex-advection error.
+    /// Costs two or three flux quadratures (and, for Simpson, one advection by `dt/2`) per
+    /// step.
+    Flux {
+        /// The time-integration rule (default Simpson).
+        time_rule: TimeRule,
+    },
+}
+
+impl Default for VolumeTarget {
+    fn default() -> Self {
+        VolumeTarget::Flux {
+            time_rule: TimeRule::default(),
         }
     }
 }

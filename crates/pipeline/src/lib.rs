@@ -4,18 +4,21 @@
 //! [`FrontTracker::new`] takes a closed, oriented, manifold [`TriMesh`] and a [`TrackerConfig`];
 //! each [`FrontTracker::step`] advects the surface through a [`VelocityField`], samples it
 //! adaptively, remeshes it by restricted CVT (Lopez & Lévy 2012), restores its local volumes
+//! and its total volume (the previous one plus the field's flux over the step, [`flux`])
 //! and returns a [`StepReport`] (counts, volumes after each stage, quality, time per phase).
 //! [`remesh`] is the remeshing alone, for a surface at rest. Only this crate knows the order of
 //! the stages; it holds no global state, reads no files or environment and prints nothing.
 
 pub mod config;
+pub mod flux;
 pub mod measure;
 pub mod remesh;
 mod report;
 pub mod sampling;
 mod tracker;
 
-pub use config::{InvariantChecks, RemeshingConfig, TrackerConfig};
+pub use config::{InvariantChecks, RemeshingConfig, TrackerConfig, VolumeTarget};
+pub use flux::{FluxError, FluxReport, TimeRule, step_volume_change, surface_flux};
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;
 pub use remesh::{RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};

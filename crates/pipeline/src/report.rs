@@ -5,6 +5,7 @@ use meniscus_mesh::quality::QualityReport;
 use meniscus_volume::VolumeReport;
 use serde::Serialize;
 
+use crate::flux::FluxReport;
 use crate::remesh::RemeshReport;
 use crate::sampling::SamplingReport;
 
@@ -23,6 +24,9 @@ pub struct PhaseTimings {
     pub conformation: f64,
     /// Building the dual surface.
     pub dual: f64,
+    /// The flux of the field over the step, for the volume target (the midpoint advection
+    /// included).
+    pub flux: f64,
     /// Local volume optimisation.
     pub volume: f64,
     /// Invariant checks and measuring the result (volume, area, quality).
@@ -38,6 +42,7 @@ impl PhaseTimings {
             + self.cvt
             + self.conformation
             + self.dual
+            + self.flux
             + self.volume
             + self.measure
     }
@@ -55,6 +60,15 @@ pub struct StageVolumes {
     pub remeshed: f64,
     /// At the end of the step.
     pub after: f64,
+    /// The volume the volume stage aimed at, when it had one: under
+    /// [`crate::VolumeTarget::Flux`], `before` plus the flux's volume change; under
+    /// [`crate::VolumeTarget::Advected`], the fixed `target_volume` of the volume
+    /// configuration if set. `None` means the local minimisation alone (the volume ends near
+    /// `advected`).
+    pub target: Option<f64>,
+    /// The field's flux through the surface over the step, under
+    /// [`crate::VolumeTarget::Flux`].
+    pub flux: Option<FluxReport>,
 }
 
 /// The outcome of one [`crate::FrontTracker::step`].
@@ -78,6 +92,9 @@ pub struct StepReport {
     pub area: f64,
     /// Triangle quality of the new surface.
     pub quality: QualityReport,
+    /// Triangle quality of the dual, before the volume optimisation moved its vertices, when
+    /// the step remeshed.
+    pub quality_remeshed: Option<QualityReport>,
     /// The adaptive sampling, when the step remeshed.
     pub sampling: Option<SamplingReport>,
     /// CVT, repair and dual, when the step remeshed.

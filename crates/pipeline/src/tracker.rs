@@ -1,18 +1,21 @@
 //! `FrontTracker`: owns the surface and runs the stages of a step in order: advect, sample,
-//! remesh (CVT, ball-property repair, dual), optimise local volumes, measure.
+//! remesh (CVT, ball-property repair, dual), compute the volume target from the field's flux,
+//! optimise local volumes and meet the target, measure.
 
 use std::fmt;
 use std::time::Instant;
 
+use glam::DVec3;
 use meniscus_fields::{AdvectionError, VelocityField, advect};
 use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_volume::{VolumeError, optimise_volume};
 
+use crate::flux::{FluxError, TimeRule, step_volume_change};
 use crate::remesh::{RemeshError, remesh};
 use crate::report::StageVolumes;
 use crate::sampling::adaptive_samples;
-use crate::{PhaseTimings, StepReport, TrackerConfig};
+use crate::{PhaseTimings, StepReport, TrackerConfig, VolumeTarget};
 
 /// Why a tracker could not be built or a step could not be taken.
 #[derive(Clone, Debug, PartialEq)]
@@ -71,6 +74,13 @@ pub enum TrackerError {
         /// The limit.
         limit: usize,
     },
+    /// The flux of the field, for the volume target of step `step`, could not be computed.
+    Flux {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: FluxError,
+    },
     /// Remeshing failed during step `step`.
     Remesh {
         /// The step being taken.
@@ -127,6 +137,9 @@ impl fmt::Display for TrackerError {
                 "step {step}: the sampling asks for {seeds} seeds, more than the limit of {limit} \
                  (is the time step too large for the mesh?)"
             ),
+            TrackerError::Flux { step, error } => {
+                write!(f, "step {step}: flux for the volume target: {error}")
+            }
             TrackerError::Remesh { step, error } => write!(f, "step {step}: remeshing: {error}"),
             TrackerError::Volume { step, error } => {
                 write!(f, "step {step}: volume optimisation: {error}")
@@ -171,6 +184,18 @@ impl FrontTracker {
                 return Err(TrackerError::InvalidConfig {
                     field: "remeshing.edge_bounds",
                     expected: "0 <= min_factor < max_factor, both finite",
+                });
+            }
+            if matches!(remeshing.volume_target, VolumeTarget::Flux { .. })
+                && remeshing
+                    .volume
+                    .as_ref()
+                    .is_some_and(|v| v.target_volume.is_some())
+            {
+                return Err(TrackerError::InvalidConfig {
+                    field: "remeshing.volume.target_volume",
+                    expected: "unset when remeshing.volume_target is Flux (the tracker sets it \
+                               at every step)",
                 });
             }
         }
@@ -227,25 +252,47 @@ impl FrontTracker {
         let volume_before = self.surface.signed_volume();
 
         let started = Instant::now();
-        let mut positions = self.surface.positions().to_vec();
-        advect(&mut positions, field, self.config.integrator, t, dt).map_err(|e| match e {
-            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity {
-                step,
-                vertex: index,
-            },
-            other => TrackerError::Advection {
-                step,
-                message: other.to_string(),
-            },
-        })?;
+        let positions = self.advected_positions(field, t, dt, step)?;
         let advected = TriMesh::new_unchecked(positions, self.surface.triangles().to_vec());
         timings.advect = started.elapsed().as_secs_f64();
         let volume_advected = advected.signed_volume();
+
+        let started = Instant::now();
+        let flux = match &self.config.remeshing {
+            Some(config) if config.volume.is_some() => match config.volume_target {
+                VolumeTarget::Advected => None,
+                VolumeTarget::Flux { time_rule } => {
+                    let mid = match time_rule {
+                        TimeRule::Trapezoid => None,
+                        TimeRule::Simpson => Some(TriMesh::new_unchecked(
+                            self.advected_positions(field, t, 0.5 * dt, step)?,
+                            self.surface.triangles().to_vec(),
+                        )),
+                    };
+                    let flux = step_volume_change(
+                        field,
+                        &self.surface,
+                        mid.as_ref(),
+                        &advected,
+                        t,
+                        dt,
+                        time_rule,
+                    )
+                    .map_err(|error| TrackerError::Flux { step, error })?;
+                    Some(flux)
+                }
+            },
+            _ => None,
+        };
+        timings.flux = started.elapsed().as_secs_f64();
+        let flux_target = flux.as_ref().map(|f| volume_before + f.change);
 
         let mut sampling = None;
         let mut remesh_report = None;
         let mut volume_report = None;
         let mut volume_remeshed = volume_advected;
+        let mut quality_remeshed = None;
+        let mut target = None;
         let next = match &self.config.remeshing {
             None => advected,
             Some(config) => {
@@ -272,18 +319,26 @@ impl FrontTracker {
                 timings.cvt = remeshed.report.timings.cvt;
                 timings.conformation = remeshed.report.timings.conformation;
                 timings.dual = remeshed.report.timings.dual;
+                let started = Instant::now();
                 volume_remeshed = remeshed.mesh.signed_volume();
+                quality_remeshed = Some(QualityReport::of(&remeshed.mesh));
                 remesh_report = Some(remeshed.report);
+                timings.measure += started.elapsed().as_secs_f64();
 
                 match &config.volume {
                     None => remeshed.mesh,
                     Some(volume_config) => {
                         let started = Instant::now();
+                        let mut volume_config = volume_config.clone();
+                        if flux_target.is_some() {
+                            volume_config.target_volume = flux_target;
+                        }
+                        target = volume_config.target_volume;
                         let (optimised, report) = optimise_volume(
                             &remeshed.mesh,
                             &advected,
                             &remeshed.seeds,
-                            volume_config,
+                            &volume_config,
                         )
                         .map_err(|error| TrackerError::Volume { step, error })?;
                         timings.volume = started.elapsed().as_secs_f64();
@@ -294,7 +349,7 @@ impl FrontTracker {
             }
         };
 
-        let started = Instant::now();
+        let started_measure = Instant::now();
         let check = self
             .config
             .remeshing
@@ -307,7 +362,7 @@ impl FrontTracker {
         let volume = next.signed_volume();
         let quality = QualityReport::of(&next);
         let area = next.area();
-        timings.measure = started.elapsed().as_secs_f64();
+        timings.measure += started_measure.elapsed().as_secs_f64();
 
         let report = StepReport {
             step,
@@ -321,9 +376,12 @@ impl FrontTracker {
                 advected: volume_advected,
                 remeshed: volume_remeshed,
                 after: volume,
+                target,
+                flux,
             },
             area,
             quality,
+            quality_remeshed,
             sampling,
             remesh: remesh_report,
             volume_optimisation: volume_report,
@@ -332,5 +390,27 @@ impl FrontTracker {
         self.surface = next;
         self.steps_taken = step;
         Ok(report)
+    }
+
+    /// The positions of the current surface's vertices moved from `t` by `dt`.
+    fn advected_positions(
+        &self,
+        field: &dyn VelocityField,
+        t: f64,
+        dt: f64,
+        step: u64,
+    ) -> Result<Vec<DVec3>, TrackerError> {
+        let mut positions = self.surface.positions().to_vec();
+        advect(&mut positions, field, self.config.integrator, t, dt).map_err(|e| match e {
+            AdvectionError::NonFinitePosition { index, .. } => TrackerError::NonFiniteVelocity {
+                step,
+                vertex: index,
+            },
+            other => TrackerError::Advection {
+                step,
+                message: other.to_string(),
+            },
+        })?;
+        Ok(positions)
     }
 }

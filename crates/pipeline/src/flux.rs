@@ -1,0 +1,217 @@
+//! The volume change over a time step from the velocity field's flux, the target of the
+//! volume stage under [`crate::VolumeTarget::Flux`].
+//!
+//! A region `Ω(τ)` carried by a velocity field `u` changes volume at the rate
+//! `dV/dτ = ∮_{∂Ω(τ)} u · n dA` (Reynolds' transport theorem), so over a step
+//! `ΔV = ∫_t^{t+dt} ∮ u · n dA dτ`. Advecting only the vertices of a polyhedral surface
+//! misses this: the flow maps each flat triangle to a curved patch, the advected vertices
+//! span a flat one, and the volume between them is lost or gained at every step (it is the
+//! drift of the Enright test). The flux does not depend on the triangles following the flow,
+//! only on the surface at a few instants, so the target `V(S_t) + ΔV` carries the flow's
+//! volume change without that error.
+//!
+//! **In space** the flux is integrated over the flat triangles themselves: for a closed
+//! polyhedron it equals `∫_{In(S)} div u dV` exactly, the rate of change of the very
+//! polyhedral volume being tracked. Each triangle uses Radon's 7-point rule, exact for
+//! polynomials of degree 5 (error `O(h⁶)` per unit area on a smooth field; the tests measure
+//! the order). A curved reconstruction through vertex normals is not used: it would change
+//! the flux by the flux through the thin shell between the two surfaces, which is the
+//! polyhedral volume's own discretisation, not a change over time.
+//!
+//! **In time**, [`TimeRule`]: the trapezoid rule on the surface at `t` and the advected one
+//! at `t + dt` (local error `O(dt³)`), or Simpson's rule with the surface advected by `dt/2`
+//! as the midpoint (local error `O(dt⁵)`, one more advection per step).
+//!
+//! For a divergence-free field every flux is zero up to quadrature rounding, and the target
+//! is the previous volume: the flux is what makes the same code right for a compressible one.
+//! Sums run over fixed chunks of triangles added in order, so the result does not depend on
+//! the number of threads.
+
+use std::fmt;
+
+use glam::DVec3;
+use meniscus_fields::VelocityField;
+use meniscus_mesh::TriMesh;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Triangles per parallel work unit; each unit's sum is formed in triangle order and the
+/// units are added in order, which fixes the rounding whatever the scheduling.
+const CHUNK: usize = 1024;
+
+/// The time-integration rule of the flux over a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TimeRule {
+    /// `dt/2 (F(t) + F(t + dt))` on the surface before the step and the advected one:
+    /// second order, no extra advection.
+    Trapezoid,
+    /// `dt/6 (F(t) + 4 F(t + dt/2) + F(t + dt))`, the midpoint surface advected by `dt/2`
+    /// from the surface before the step: fourth order, one more advection. The default.
+    #[default]
+    Simpson,
+}
+
+/// The flux rates and the volume change of one step.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct FluxReport {
+    /// The rule used.
+    pub rule: TimeRule,
+    /// `∮ u · n dA` on the surface before the step, at `t` (volume per time).
+    pub rate_start: f64,
+    /// The same on the midpoint surface at `t + dt/2` ([`TimeRule::Simpson`] only).
+    pub rate_mid: Option<f64>,
+    /// The same on the advected surface, at `t + dt`.
+    pub rate_end: f64,
+    /// The volume change over the step, from the rule.
+    pub change: f64,
+}
+
+/// Why a flux could not be computed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FluxError {
+    /// The field returned a non-finite velocity at a quadrature point of triangle `triangle`.
+    NonFiniteVelocity {
+        /// The triangle, in the surface's order.
+        triangle: usize,
+        /// The quadrature point.
+        point: DVec3,
+    },
+}
+
+impl fmt::Display for FluxError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FluxError::NonFiniteVelocity { triangle, point } => write!(
+                f,
+                "non-finite velocity at {point} (a quadrature point of triangle {triangle})"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for FluxError {}
+
+/// Radon's degree-5 rule on the reference triangle: barycentric points and weights summing
+/// to one (Stroud 1971, T2:5-1). Its two orbits sit at `(6 ∓ √15)/21`.
+fn radon_rule() -> [([f64; 3], f64); 7] {
+    let s = 15f64.sqrt();
+    let (r1, r2) = ((6.0 - s) / 21.0, (6.0 + s) / 21.0);
+    let (w1, w2) = ((155.0 - s) / 1200.0, (155.0 + s) / 1200.0);
+    let (q1, q2) = (1.0 - 2.0 * r1, 1.0 - 2.0 * r2);
+    let third = 1.0 / 3.0;
+    [
+        ([third, third, third], 9.0 / 40.0),
+        ([q1, r1, r1], w1),
+        ([r1, q1, r1], w1),
+        ([r1, r1, q1], w1),
+        ([q2, r2, r2], w2),
+        ([r2, q2, r2], w2),
+        ([r2, r2, q2], w2),
+    ]
+}
+
+/// `∮_S u(x, t) · n dA` over the flat triangles of `surface` (outward normals for a
+/// positively oriented surface), each by Radon's degree-5 rule. For a closed surface this is
+/// `∫_{In(S)} div u dV`; it is also defined, as a sum over triangles, for an open one.
+///
+/// Fails on the first triangle (in order) where the field is not finite.
+pub fn surface_flux(
+    surface: &TriMesh,
+    field: &dyn VelocityField,
+    t: f64,
+) -> Result<f64, FluxError> {
+    let rule = radon_rule();
+    let positions = surface.positions();
+    let triangles = surface.triangles();
+    let partial: Vec<Result<f64, FluxError>> = triangles
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(chunk, tris)| {
+            let mut sum = 0.0;
+            for (i, tri) in tris.iter().enumerate() {
+                let [a, b, c] = tri.map(|k| positions[k as usize]);
+                // n dA integrated over the triangle: half the cross product.
+                let area_normal = 0.5 * (b - a).cross(c - a);
+                let mut flux = 0.0;
+                for &([la, lb, lc], w) in &rule {
+                    let x = la * a + lb * b + lc * c;
+                    let u = field.velocity(x, t);
+                    if !u.is_finite() {
+                        return Err(FluxError::NonFiniteVelocity {
+                            triangle: chunk * CHUNK + i,
+                            point: x,
+                        });
+                    }
+                    flux += w * u.dot(area_normal);
+                }
+                sum += flux;
+            }
+            Ok(sum)
+        })
+        .collect();
+    partial.into_iter().sum()
+}
+
+/// The volume change over the step from `t` to `t + dt` by `rule`: `start` is the surface at
+/// `t`, `end` at `t + dt`, `mid` at `t + dt/2` (needed by [`TimeRule::Simpson`], ignored by
+/// the trapezoid rule; `None` under Simpson falls back to the trapezoid).
+pub fn step_volume_change(
+    field: &dyn VelocityField,
+    start: &TriMesh,
+    mid: Option<&TriMesh>,
+    end: &TriMesh,
+    t: f64,
+    dt: f64,
+    rule: TimeRule,
+) -> Result<FluxReport, FluxError> {
+    let rate_start = surface_flux(start, field, t)?;
+    let rate_end = surface_flux(end, field, t + dt)?;
+    let rate_mid = match (rule, mid) {
+        (TimeRule::Simpson, Some(m)) => Some(surface_flux(m, field, t + 0.5 * dt)?),
+        _ => None,
+    };
+    let (rule, change) = match rate_mid {
+        Some(m) => (
+            TimeRule::Simpson,
+            dt / 6.0 * (rate_start + 4.0 * m + rate_end),
+        ),
+        None => (TimeRule::Trapezoid, 0.5 * dt * (rate_start + rate_end)),
+    };
+    Ok(FluxReport {
+        rule,
+        rate_start,
+        rate_mid,
+        rate_end,
+        change,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rule integrates every monomial `x^i y^j`, `i + j ≤ 5`, over the reference
+    /// triangle exactly: `i! j! / (i + j + 2)!`.
+    #[test]
+    fn radon_rule_is_exact_to_degree_five_and_not_six() {
+        let factorial = |n: u32| (1..=n).map(f64::from).product::<f64>();
+        let exact = |i: u32, j: u32| factorial(i) * factorial(j) / factorial(i + j + 2);
+        let rule = radon_rule();
+        let quadrature = |i: i32, j: i32| {
+            // Area of the reference triangle: 1/2.
+            0.5 * rule
+                .iter()
+                .map(|&([_, x, y], w)| w * x.powi(i) * y.powi(j))
+                .sum::<f64>()
+        };
+        for degree in 0..=5u32 {
+            for i in 0..=degree {
+                let j = degree - i;
+                let (q, e) = (quadrature(i as i32, j as i32), exact(i, j));
+                assert!((q - e).abs() <= 1e-14 * e, "x^{i} y^{j}: {q} vs {e}");
+            }
+        }
+        let (q, e) = (quadrature(6, 0), exact(6, 0));
+        assert!((q - e).abs() > 1e-6 * e, "x^6 is not integrated exactly");
+    }
+}
