@@ -5,29 +5,55 @@
 
 use meniscus_rvd::{CellComponent, Diagram, DualTriangle, EdgeSupport, VertexLabel, VoronoiEdge};
 
-/// Union–find with path halving; the smaller index becomes the root (deterministic).
-struct UnionFind(Vec<u32>);
+/// Connected components of an undirected graph, found by breadth-first search once every
+/// edge is known (the kernel uses union–find): each vertex is labelled with the smallest
+/// vertex of its component.
+struct Graph {
+    edges: Vec<(u32, u32)>,
+    n: usize,
+    labels: Option<Vec<u32>>,
+}
 
-impl UnionFind {
+impl Graph {
     fn new(n: usize) -> Self {
-        Self((0..n as u32).collect())
-    }
-
-    fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let up = self.0[self.0[x as usize] as usize];
-            self.0[x as usize] = up;
-            x = up;
+        Self {
+            edges: Vec::new(),
+            n,
+            labels: None,
         }
-        x
     }
 
     fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            let (lo, hi) = (ra.min(rb), ra.max(rb));
-            self.0[hi as usize] = lo;
+        self.edges.push((a, b));
+        self.labels = None;
+    }
+
+    fn find(&mut self, x: u32) -> u32 {
+        if self.labels.is_none() {
+            let mut adjacent = vec![Vec::new(); self.n];
+            for &(a, b) in &self.edges {
+                adjacent[a as usize].push(b);
+                adjacent[b as usize].push(a);
+            }
+            let mut labels = vec![u32::MAX; self.n];
+            for start in 0..self.n {
+                if labels[start] != u32::MAX {
+                    continue;
+                }
+                labels[start] = start as u32;
+                let mut queue = std::collections::VecDeque::from([start as u32]);
+                while let Some(v) = queue.pop_front() {
+                    for &w in &adjacent[v as usize] {
+                        if labels[w as usize] == u32::MAX {
+                            labels[w as usize] = start as u32;
+                            queue.push_back(w);
+                        }
+                    }
+                }
+            }
+            self.labels = Some(labels);
         }
+        self.labels.as_ref().expect("computed above")[x as usize]
     }
 }
 
@@ -68,7 +94,7 @@ pub fn reference_combinatorics<const D: usize>(
         let surface = this.surface();
         let triangles = surface.triangles();
         let n_pieces = this.piece_count();
-        let mut pieces_uf = UnionFind::new(n_pieces);
+        let mut pieces_uf = Graph::new(n_pieces);
 
         // Connectivity keys of pieces: (seed, a, b) for a stretch of mesh edge (a, b), and
         // (seed, v, u32::MAX) for a corner vertex.
@@ -211,7 +237,7 @@ pub fn reference_combinatorics<const D: usize>(
                 .ok()
                 .map(|i| i as u32)
         };
-        let mut boundary_uf = UnionFind::new(vertex_keys.len());
+        let mut boundary_uf = Graph::new(vertex_keys.len());
         let mut on_boundary = vec![false; vertex_keys.len()];
         for (a, b, _) in &boundary_edges {
             if let (Some(a), Some(b)) = (id(a), id(b)) {
@@ -253,7 +279,7 @@ fn arcs_of(pair: [u32; 2], segments: &[([u32; 2], VertexKey, VertexKey)]) -> Vor
         ends.push((s.2, k as u32));
     }
     ends.sort_unstable();
-    let mut uf = UnionFind::new(segments.len());
+    let mut uf = Graph::new(segments.len());
     let mut open = vec![false; segments.len()];
     let mut g = 0;
     while g < ends.len() {
