@@ -16,6 +16,23 @@ pub fn random_surface_points(
     count: usize,
     seed: u64,
 ) -> Result<Vec<DVec3>, CvtError> {
+    check_triangles(mesh)?;
+    let triangles = mesh.triangles();
+    let (cumulative, total) = cumulative_areas(mesh, 0..triangles.len())?;
+    let mut rng = SplitMix64::new(seed);
+    let last = triangles.len() - 1;
+    Ok((0..count)
+        .map(|_| {
+            let r = rng.next_f64() * total;
+            // First triangle whose cumulative area exceeds r (zero-area ones never do).
+            let t = cumulative.partition_point(|&c| c <= r).min(last);
+            point_in_triangle(mesh, t, &mut rng)
+        })
+        .collect())
+}
+
+/// Fails on a mesh with no triangle or with an index past its vertices.
+fn check_triangles(mesh: &TriMesh) -> Result<(), CvtError> {
     let positions = mesh.positions();
     let triangles = mesh.triangles();
     if triangles.is_empty() {
@@ -26,10 +43,18 @@ pub fn random_surface_points(
             return Err(CvtError::BadTriangle { triangle, vertex });
         }
     }
-    // Cumulative areas, in triangle order.
-    let mut cumulative = Vec::with_capacity(triangles.len());
+    Ok(())
+}
+
+/// Cumulative triangle areas in the order `order` gives, and their total; fails on a zero or
+/// non-finite total.
+fn cumulative_areas(
+    mesh: &TriMesh,
+    order: impl Iterator<Item = usize>,
+) -> Result<(Vec<f64>, f64), CvtError> {
+    let mut cumulative = Vec::with_capacity(mesh.triangle_count());
     let mut total = 0.0;
-    for t in 0..triangles.len() {
+    for t in order {
         let [a, b, c] = mesh.triangle_corners(t);
         total += 0.5 * (b - a).cross(c - a).length();
         cumulative.push(total);
@@ -37,20 +62,16 @@ pub fn random_surface_points(
     if !(total > 0.0 && total.is_finite()) {
         return Err(CvtError::DegenerateMesh { area: total });
     }
-    let mut rng = SplitMix64::new(seed);
-    let last = triangles.len() - 1;
-    Ok((0..count)
-        .map(|_| {
-            let r = rng.next_f64() * total;
-            // First triangle whose cumulative area exceeds r (zero-area ones never do).
-            let t = cumulative.partition_point(|&c| c <= r).min(last);
-            let [a, b, c] = mesh.triangle_corners(t);
-            // Uniform in the triangle: sqrt of one uniform picks the distance from a.
-            let s = rng.next_f64().sqrt();
-            let u = rng.next_f64();
-            a * (1.0 - s) + b * (s * (1.0 - u)) + c * (s * u)
-        })
-        .collect())
+    Ok((cumulative, total))
+}
+
+/// A uniform point in triangle `t` (two draws: the square root of one picks the distance
+/// from the first corner).
+fn point_in_triangle(mesh: &TriMesh, t: usize, rng: &mut SplitMix64) -> DVec3 {
+    let [a, b, c] = mesh.triangle_corners(t);
+    let s = rng.next_f64().sqrt();
+    let u = rng.next_f64();
+    a * (1.0 - s) + b * (s * (1.0 - u)) + c * (s * u)
 }
 
 /// Bits per axis of the Hilbert keys of [`stratified_surface_points`] (3 × 21 = 63 bits).
@@ -75,16 +96,8 @@ pub fn stratified_surface_points(
     count: usize,
     seed: u64,
 ) -> Result<Vec<DVec3>, CvtError> {
-    let positions = mesh.positions();
+    check_triangles(mesh)?;
     let triangles = mesh.triangles();
-    if triangles.is_empty() {
-        return Err(CvtError::EmptyMesh);
-    }
-    for (triangle, tri) in triangles.iter().enumerate() {
-        if let Some(&vertex) = tri.iter().find(|&&v| v as usize >= positions.len()) {
-            return Err(CvtError::BadTriangle { triangle, vertex });
-        }
-    }
     let (lo, hi) = mesh.bounding_box().ok_or(CvtError::EmptyMesh)?;
     let extent = (hi - lo).max_element();
     let cells = f64::from((1u32 << HILBERT_BITS) - 1);
@@ -109,16 +122,7 @@ pub fn stratified_surface_points(
         })
         .collect();
     order.sort_unstable();
-    let mut cumulative = Vec::with_capacity(order.len());
-    let mut total = 0.0;
-    for &(_, t) in &order {
-        let [a, b, c] = mesh.triangle_corners(t as usize);
-        total += 0.5 * (b - a).cross(c - a).length();
-        cumulative.push(total);
-    }
-    if !(total > 0.0 && total.is_finite()) {
-        return Err(CvtError::DegenerateMesh { area: total });
-    }
+    let (cumulative, total) = cumulative_areas(mesh, order.iter().map(|&(_, t)| t as usize))?;
     let mut rng = SplitMix64::new(seed);
     let last = order.len() - 1;
     let stratum = total / count.max(1) as f64;
@@ -126,10 +130,7 @@ pub fn stratified_surface_points(
         .map(|k| {
             let r = (k as f64 + rng.next_f64()) * stratum;
             let slot = cumulative.partition_point(|&c| c <= r).min(last);
-            let [a, b, c] = mesh.triangle_corners(order[slot].1 as usize);
-            let s = rng.next_f64().sqrt();
-            let u = rng.next_f64();
-            a * (1.0 - s) + b * (s * (1.0 - u)) + c * (s * u)
+            point_in_triangle(mesh, order[slot].1 as usize, &mut rng)
         })
         .collect())
 }
