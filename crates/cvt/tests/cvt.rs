@@ -174,10 +174,9 @@ fn projector_refuses_bad_input() {
 // ---------------------------------------------------------------------------------------
 // Sampling.
 
-#[test]
-fn random_seeds_are_on_the_surface_uniform_by_area_and_reproducible() {
-    // Two triangles of areas 1/2 and 3/2: a quarter of the points fall in the first.
-    let mesh = TriMesh::new_unchecked(
+/// Two triangles of areas 1/2 (at z = 0) and 3/2 (at z = 1).
+fn two_triangles() -> TriMesh {
+    TriMesh::new_unchecked(
         vec![
             DVec3::ZERO,
             DVec3::X,
@@ -187,7 +186,25 @@ fn random_seeds_are_on_the_surface_uniform_by_area_and_reproducible() {
             DVec3::new(0.0, 1.0, 1.0),
         ],
         vec![[0, 1, 2], [3, 4, 5]],
-    );
+    )
+}
+
+/// Every point lies on the projector's surface (to 1e-14 of `diagonal`).
+fn assert_on_surface(projector: &SurfaceProjector, points: &[DVec3], diagonal: f64) {
+    for p in points {
+        let d = projector
+            .project(*p)
+            .expect("finite")
+            .distance_squared
+            .sqrt();
+        assert!(d < 1e-14 * diagonal, "sample {p} off the surface by {d}");
+    }
+}
+
+#[test]
+fn random_seeds_are_on_the_surface_uniform_by_area_and_reproducible() {
+    // Two triangles of areas 1/2 and 3/2: a quarter of the points fall in the first.
+    let mesh = two_triangles();
     let n = 20_000;
     let points = random_surface_points(&mesh, n, 42).expect("points");
     let first = points.iter().filter(|p| p.z < 0.5).count() as f64;
@@ -214,17 +231,8 @@ fn random_seeds_are_on_the_surface_uniform_by_area_and_reproducible() {
 
     let sphere = shape("sphere");
     let projector = SurfaceProjector::new(&sphere).expect("projector");
-    for p in random_surface_points(&sphere, 500, 1).expect("points") {
-        let d = projector
-            .project(p)
-            .expect("finite")
-            .distance_squared
-            .sqrt();
-        assert!(
-            d < 1e-14 * diagonal(&sphere),
-            "sample {p} off the surface by {d}"
-        );
-    }
+    let points = random_surface_points(&sphere, 500, 1).expect("points");
+    assert_on_surface(&projector, &points, diagonal(&sphere));
     let flat = TriMesh::new_unchecked(vec![DVec3::ZERO, DVec3::X, DVec3::X], vec![[0, 1, 2]]);
     assert!(matches!(
         random_surface_points(&flat, 3, 1),
@@ -236,17 +244,7 @@ fn random_seeds_are_on_the_surface_uniform_by_area_and_reproducible() {
 fn stratified_seeds_are_on_the_surface_uniform_by_area_evenly_spread_and_reproducible() {
     // Two triangles of areas 1/2 and 3/2: the small one is a quarter of the area, so exactly
     // a quarter of the strata (to one, for rounding) fall in it.
-    let mesh = TriMesh::new_unchecked(
-        vec![
-            DVec3::ZERO,
-            DVec3::X,
-            DVec3::Y,
-            DVec3::new(0.0, 0.0, 1.0),
-            DVec3::new(3.0, 0.0, 1.0),
-            DVec3::new(0.0, 1.0, 1.0),
-        ],
-        vec![[0, 1, 2], [3, 4, 5]],
-    );
+    let mesh = two_triangles();
     let n = 20_000;
     let points = stratified_surface_points(&mesh, n, 42).expect("points");
     assert_eq!(points.len(), n);
@@ -307,17 +305,7 @@ fn stratified_seeds_are_on_the_surface_uniform_by_area_evenly_spread_and_reprodu
         "stratified octants off by {}",
         counts(&stratified)
     );
-    for p in &stratified {
-        let d = projector
-            .project(*p)
-            .expect("finite")
-            .distance_squared
-            .sqrt();
-        assert!(
-            d < 1e-14 * diagonal(&sphere),
-            "sample {p} off the surface by {d}"
-        );
-    }
+    assert_on_surface(&projector, &stratified, diagonal(&sphere));
     let domain = CvtDomain::isotropic(&sphere).expect("domain");
     let start = |points: &[DVec3]| {
         let seeds: Vec<Point<3>> = points.iter().map(|p| p.to_array()).collect();
