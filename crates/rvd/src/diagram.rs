@@ -20,7 +20,7 @@ use crate::surface::squared_distance;
 use crate::{Point, RvdConfig, RvdError, Surface};
 
 /// Triangles per block: the unit of parallel work and of the fixed-order reduction.
-const BLOCK_TRIANGLES: usize = 2048;
+const BLOCK_TRIANGLES: usize = 512;
 /// Walk steps before the nearest-seed search falls back to a BVH query.
 const MAX_WALK_STEPS: usize = 16;
 

@@ -456,7 +456,7 @@ fn before(d: f64, o: u32, e: f64, p: u32) -> bool {
 /// Seeds per bucket of the list builder (one BVH gather each).
 const LIST_BUCKET: usize = 16;
 /// Seeds per parallel work item of the list builder.
-const LIST_CHUNK: usize = 2048;
+const LIST_CHUNK: usize = 512;
 /// A bucket gathers within this factor of the previous bucket's widest k-th distance.
 const LIST_RADIUS_MARGIN: f64 = 1.15;
 
