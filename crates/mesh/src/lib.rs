@@ -11,6 +11,7 @@
 //! This crate knows nothing of files, velocity fields or Voronoi diagrams.
 
 pub mod adjacency;
+mod closest;
 mod error;
 pub mod generators;
 pub mod measures;
@@ -19,6 +20,7 @@ pub mod rng;
 mod trimesh;
 
 pub use adjacency::Adjacency;
+pub use closest::closest_on_triangle;
 pub use error::MeshError;
 pub use measures::{ComponentMeasures, Components, SurfaceMeasures};
 pub use quality::QualityReport;
