@@ -4,7 +4,8 @@
 //!   glTF frames and sequence, `metrics.csv`, volume plots and `summary.json`.
 //! - `check-gltf DIR`: runs the Khronos glTF-Validator on every `.glb` under DIR.
 //! - `bench advection [--out FILE]`: advection throughput, written as JSON.
-//! - `remesh-table [--quick] [--out DIR]`: the remeshing quality table of issue 4.
+//! - `remesh-table [--quick] [--out DIR] [--only SHAPE[:COUNT],...]`: the remeshing quality
+//!   table of issue 4.
 //!
 //! This is the one place that prints, reads the environment and writes files; the library
 //! crates return values and reports.
@@ -47,12 +48,14 @@ commands:
       M L-BFGS (default 30) iterations, isotropic or, with S > 0, anisotropic (geogram's
       anisotropy option: s = 0.02 S times the bounding-box diagonal); prints quality, the
       Hausdorff distance and the time of each phase
-  remesh-table [--quick] [--out DIR] [--sampling random|stratified]
+  remesh-table [--quick] [--out DIR] [--sampling random|stratified] [--only SHAPE[:COUNT],...]
       remesh an icosphere, a torus, a dumbbell and a bumpy noisy blob (about 300,000
       triangles) to 1k, 10k and 100k vertices (5 Lloyd + 30 L-BFGS), check each output
       (closed, oriented, manifold, genus, vertices on the input) and compare anisotropic with
       isotropic remeshing on a thin ellipsoid and the dumbbell; writes DIR (default
-      out/remesh-table/): remeshing.md, remeshing.json. --quick: coarse and small (CI)
+      out/remesh-table/): remeshing.md, remeshing.json. --quick: coarse and small (CI).
+      --only: just the rows whose shape name starts with SHAPE (and whose vertex count is
+      COUNT), e.g. --only icosphere:100000,torus:100000
   generate SURFACE OUT
       write a generated surface (OBJ or PLY), SURFACE written as in a scenario file, e.g.
       'Sphere(center: (0, 0, 0), radius: 1, mean_edge: 0.01)' or 'Torus((center: (0, 0, 0),

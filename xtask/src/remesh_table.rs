@@ -1,4 +1,5 @@
-//! `cargo xtask remesh-table [--quick] [--out DIR]`: the remeshing acceptance table of
+//! `cargo xtask remesh-table [--quick] [--out DIR] [--only SHAPE[:COUNT],...]`: the
+//! remeshing acceptance table of
 //! issue 4. An icosphere, a torus, a dumbbell and a bumpy noisy blob, each a fine input of
 //! about 300,000 triangles, are remeshed to 1k, 10k and 100k vertices (5 Lloyd + 30 L-BFGS,
 //! isotropic, seeds drawn stratified by area). Every output is checked (closed, oriented,
@@ -11,7 +12,8 @@
 //!
 //! Writes `DIR/remeshing.md` and `DIR/remeshing.json` atomically (default DIR
 //! `out/remesh-table`); fails after writing them if any check failed. `--quick` uses coarse
-//! inputs and a few hundred vertices, for tests and CI.
+//! inputs and a few hundred vertices, for tests and CI; `--only` keeps the rows it names
+//! ([`RowFilter`]), to rerun one or two rows while tuning.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -338,13 +340,59 @@ impl RemeshTable {
     }
 }
 
+/// One entry of `--only`: rows whose shape name starts with `shape` and, if given, whose
+/// (isotropic) vertex count is `count`. `icosphere:100000` is one row, `bumpy` three.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RowFilter {
+    shape: String,
+    count: Option<usize>,
+}
+
+impl RowFilter {
+    /// Reads a comma-separated list of `SHAPE` or `SHAPE:COUNT`.
+    pub fn parse_list(list: &str) -> Result<Vec<Self>, String> {
+        list.split(',')
+            .map(|entry| {
+                let (shape, count) = match entry.split_once(':') {
+                    Some((shape, count)) => {
+                        let count = count
+                            .parse::<usize>()
+                            .map_err(|_| format!("--only: {count:?} in {entry:?} is no count"))?;
+                        (shape, Some(count))
+                    }
+                    None => (entry, None),
+                };
+                if shape.is_empty() {
+                    return Err(format!("--only: {entry:?} names no shape"));
+                }
+                Ok(Self {
+                    shape: shape.to_string(),
+                    count,
+                })
+            })
+            .collect()
+    }
+
+    fn keeps(&self, shape: &str, count: usize) -> bool {
+        shape.starts_with(&self.shape) && self.count.is_none_or(|c| c == count)
+    }
+}
+
 /// What a table is made of.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct TableConfig {
     /// Input and vertex counts.
     pub scale: Scale,
     /// Initial sampling.
     pub sampling: Sampling,
+    /// The rows to run (every row if empty).
+    pub only: Vec<RowFilter>,
+}
+
+impl TableConfig {
+    fn keeps(&self, shape: &str, count: usize) -> bool {
+        self.only.is_empty() || self.only.iter().any(|f| f.keeps(shape, count))
+    }
 }
 
 fn bounding_diagonal(mesh: &TriMesh) -> f64 {
@@ -526,8 +574,14 @@ pub fn build_table(
     let started = Instant::now();
     let mut quality = Vec::new();
     for shape in quality_shapes(config.scale)? {
+        let counts: Vec<usize> = (config.scale.vertex_counts().iter().copied())
+            .filter(|&n| config.keeps(shape.name, n))
+            .collect();
+        if counts.is_empty() {
+            continue;
+        }
         let projector = SurfaceProjector::new(&shape.mesh).map_err(|e| e.to_string())?;
-        for &seeds in config.scale.vertex_counts() {
+        for seeds in counts {
             let row = quality_row(&shape, seeds, config.sampling, &projector)?;
             progress(&format!(
                 "{} ({} triangles) → {} vertices: min angle {:.2}°, radius ratio {:.4} mean \
@@ -550,6 +604,9 @@ pub fn build_table(
     let mut anisotropic = Vec::new();
     for shape in anisotropic_shapes(config.scale)? {
         for &seeds in config.scale.anisotropic_counts() {
+            if !config.keeps(shape.name, seeds) {
+                continue;
+            }
             let row = anisotropic_row(&shape, seeds, config, progress)?;
             progress(&format!(
                 "{}: anisotropic reaches isotropic's {:.3e} at {} seeds of {} (ratio {})",
@@ -707,7 +764,7 @@ pub fn write_table(table: &RemeshTable, dir: &Path) -> Result<PathBuf, String> {
 
 /// Entry point of `cargo xtask remesh-table`.
 pub fn command(args: &Args) -> Result<(), String> {
-    args.only(&["quick", "out", "sampling"])?;
+    args.only(&["quick", "out", "sampling", "only"])?;
     let scale = if args.flag("quick") {
         Scale::Quick
     } else {
@@ -719,9 +776,15 @@ pub fn command(args: &Args) -> Result<(), String> {
     let out = args
         .value("out")
         .map_or_else(|| workspace_root().join("out/remesh-table"), PathBuf::from);
-    let table = build_table(&TableConfig { scale, sampling }, &mut |line| {
-        eprintln!("{line}")
-    })?;
+    let only = args
+        .value("only")
+        .map_or(Ok(Vec::new()), RowFilter::parse_list)?;
+    let config = TableConfig {
+        scale,
+        sampling,
+        only,
+    };
+    let table = build_table(&config, &mut |line| eprintln!("{line}"))?;
     let path = write_table(&table, &out)?;
     println!("wrote {}", path.display());
     if table.passed() {
@@ -744,6 +807,7 @@ mod tests {
             &TableConfig {
                 scale: Scale::Quick,
                 sampling: Sampling::Stratified,
+                only: Vec::new(),
             },
             &mut |_| {},
         )
@@ -834,6 +898,29 @@ mod tests {
             json["anisotropic"][0]["isotropic_seeds"].as_u64(),
             Some(table.anisotropic[0].isotropic_seeds as u64)
         );
+    }
+
+    /// `--only` entries keep rows by shape-name prefix and count; malformed entries are named.
+    #[test]
+    fn row_filters_keep_the_rows_they_name() {
+        let config = TableConfig {
+            scale: Scale::Full,
+            sampling: Sampling::Stratified,
+            only: RowFilter::parse_list("icosphere:100000,bumpy").expect("valid"),
+        };
+        assert!(config.keeps("icosphere", 100_000));
+        assert!(!config.keeps("icosphere", 10_000));
+        assert!(!config.keeps("torus", 100_000));
+        assert!(config.keeps("bumpy noisy blob", 1_000));
+        let all = TableConfig {
+            only: Vec::new(),
+            ..config
+        };
+        assert!(all.keeps("torus", 10_000));
+        for bad in ["torus:many", ":1000", "icosphere,"] {
+            let err = RowFilter::parse_list(bad).expect_err(bad);
+            assert!(err.starts_with("--only"), "{bad}: {err}");
+        }
     }
 
     #[test]

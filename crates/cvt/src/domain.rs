@@ -189,10 +189,28 @@ impl<const D: usize> CvtDomain<D> {
         seeds: &[Point<D>],
         hints: &mut [u32],
     ) -> Result<LloydStep<D>, CvtError> {
+        self.lloyd_step_relaxed(seeds, hints, 1.0)
+    }
+
+    /// An over-relaxed Lloyd step: each seed `p` moves to the surface point nearest to
+    /// `p + omega (c − p)`, `c` its cell's centroid (`omega = 1` is [`CvtDomain::lloyd_step`]).
+    /// Over-relaxation (`1 < omega < 2`) speeds up the slow, long-wavelength modes of Lloyd's
+    /// iteration, but may raise the energy of one step. Fails like [`CvtDomain::lloyd_step`].
+    pub fn lloyd_step_relaxed(
+        &self,
+        seeds: &[Point<D>],
+        hints: &mut [u32],
+        omega: f64,
+    ) -> Result<LloydStep<D>, CvtError> {
         let t0 = Instant::now();
         let moments = self.evaluate(seeds)?;
         let t1 = Instant::now();
-        let seeds = self.place_all(&moments.centroids, hints)?;
+        let targets: Vec<Point<D>> = seeds
+            .iter()
+            .zip(&moments.centroids)
+            .map(|(p, c)| std::array::from_fn(|k| p[k] + omega * (c[k] - p[k])))
+            .collect();
+        let seeds = self.place_all(&targets, hints)?;
         let t2 = Instant::now();
         Ok(LloydStep {
             seeds,
@@ -210,8 +228,8 @@ impl<const D: usize> CvtDomain<D> {
 pub struct LloydStep<const D: usize> {
     /// The moved seeds, on the surface.
     pub seeds: Vec<Point<D>>,
-    /// The cell centroids they are the projections of (an empty cell's centroid is its
-    /// seed). A centroid is the minimiser of its cell's energy over all of `R^D`, so these
+    /// The cell centroids they moved towards (an empty cell's centroid is its seed); the
+    /// seeds are their projections in a plain step. A centroid is the minimiser of its cell's energy over all of `R^D`, so these
     /// have a lower energy than [`LloydStep::seeds`] for the same cells: [`crate::optimise`]
     /// starts L-BFGS from them.
     pub centroids: Vec<Point<D>>,

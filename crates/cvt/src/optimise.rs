@@ -10,7 +10,8 @@ use crate::report::{CvtReport, IterationRecord, Phase, PhaseReport};
 use crate::{CvtConfig, CvtDomain, CvtError, Dimension, LbfgsSettings};
 
 /// Optimises `seeds` (3-D points, normally on the mesh) into a centroidal Voronoi
-/// tessellation of `mesh`: `config.lloyd_iterations` Lloyd steps, then
+/// tessellation of `mesh`: `config.lloyd_iterations` Lloyd steps (all but the first
+/// over-relaxed by `config.lloyd_over_relaxation`), then
 /// `config.lbfgs_iterations` L-BFGS iterations from the last Lloyd step's cell centroids,
 /// in 3-D or in the 6-D lifted space. The seeds are first projected onto the mesh (and
 /// lifted in 6-D); every output seed is a point of the mesh (the nearest to where the
@@ -90,7 +91,13 @@ fn run<const D: usize>(
     // The centroids of the last step taken: where L-BFGS starts (see below).
     let mut centroids: Option<Vec<Point<D>>> = None;
     for k in 0..config.lloyd_iterations {
-        let step = domain.lloyd_step(&lifted, &mut hints)?;
+        // The first step starts from random seeds: plain Lloyd, then over-relaxed.
+        let omega = if k == 0 {
+            1.0
+        } else {
+            config.lloyd_over_relaxation
+        };
+        let step = domain.lloyd_step_relaxed(&lifted, &mut hints, omega)?;
         evaluations += 1;
         lloyd.rvd_seconds += step.rvd_seconds;
         lloyd.projection_seconds += step.projection_seconds;

@@ -1,5 +1,5 @@
 //! Properties of the optimiser: the projector against brute force, area-uniform sampling,
-//! Lloyd's monotone energy, finite-difference gradients, the one-RVD-per-point cache,
+//! Lloyd's monotone energy, over-relaxed Lloyd steps, finite-difference gradients, the one-RVD-per-point cache,
 //! L-BFGS against 100 Lloyd iterations, the normalised energy, 6-D runs ending on the
 //! surface, thread-count determinism, configuration parsing and typed errors.
 // Tests report their measured figures on stderr (`--nocapture`).
@@ -369,6 +369,52 @@ fn lloyd_never_increases_the_energy() {
     }
 }
 
+/// On a flat square (where the nearest surface point of an inner point is itself) an
+/// over-relaxed step moves each seed `p` to exactly `p + omega (c − p)`, `c` the centroid of
+/// a plain step from the same seeds, and reports the same energy.
+fn check_over_relaxed_step(omega: f64) {
+    let square = TriMesh::new_unchecked(
+        vec![DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y],
+        vec![[0, 1, 2], [0, 2, 3]],
+    );
+    let domain = CvtDomain::isotropic(&square).expect("domain");
+    let mut rng = SplitMix64::new(3);
+    let seeds: Vec<Point<3>> = (0..16)
+        .map(|i| {
+            let jitter = |r: &mut SplitMix64| 0.05 * (r.next_f64() - 0.5);
+            let x = (f64::from(i % 4) + 0.5) / 4.0 + jitter(&mut rng);
+            let y = (f64::from(i / 4) + 0.5) / 4.0 + jitter(&mut rng);
+            [x, y, 0.0]
+        })
+        .collect();
+    let plain = domain
+        .lloyd_step(&seeds, &mut [u32::MAX; 16])
+        .expect("plain");
+    let relaxed = domain
+        .lloyd_step_relaxed(&seeds, &mut [u32::MAX; 16], omega)
+        .expect("relaxed");
+    assert_eq!(plain.energy, relaxed.energy, "omega {omega}");
+    for ((p, c), q) in seeds.iter().zip(&plain.centroids).zip(&relaxed.seeds) {
+        let target: [f64; 3] = std::array::from_fn(|k| p[k] + omega * (c[k] - p[k]));
+        assert!(
+            target[..2].iter().all(|t| (0.0..=1.0).contains(t)),
+            "omega {omega}: target {target:?} left the square"
+        );
+        let gap = (0..3).map(|k| (q[k] - target[k]).abs()).fold(0.0, f64::max);
+        assert!(
+            gap < 1e-14,
+            "omega {omega}: seed {p:?} went to {q:?}, not {target:?}"
+        );
+    }
+}
+
+#[test]
+fn over_relaxed_lloyd_steps_past_the_centroid() {
+    for omega in [0.5, 1.0, 1.5, 1.8] {
+        check_over_relaxed_step(omega);
+    }
+}
+
 /// L-BFGS starts from the last Lloyd step's cell centroids, not from their projections:
 /// its first iterate has the energy of the centroids, which is below that of the projected
 /// seeds the Lloyd phase would otherwise hand over (the centroid minimises its cell's energy).
@@ -380,14 +426,24 @@ fn check_lbfgs_starts_at_the_centroids(name: &str, seeds: usize) {
     let mut p: Vec<Point<3>> = start.iter().map(|x| x.to_array()).collect();
     p = domain.place_all(&p, &mut hints).expect("placed");
     let mut last = None;
-    for _ in 0..3 {
-        let step = domain.lloyd_step(&p, &mut hints).expect("step");
+    let omega = config(3, 1).lloyd_over_relaxation;
+    for k in 0..3 {
+        // As `optimise` does: a plain first step, then over-relaxed ones.
+        let step = domain
+            .lloyd_step_relaxed(&p, &mut hints, if k == 0 { 1.0 } else { omega })
+            .expect("step");
         p = step.seeds.clone();
         last = Some(step);
     }
     let last = last.expect("three steps");
     let at_centroids = domain.evaluate(&last.centroids).expect("rvd").energy;
-    let at_projections = domain.evaluate(&last.seeds).expect("rvd").energy;
+    // The centroids' own projections (the last step's seeds are those of its over-relaxed
+    // targets, which may be lower still; starting L-BFGS there instead was worse, measured
+    // with omega 1.5 on the 100k-seed sphere and torus of the remeshing table).
+    let projected = domain
+        .place_all(&last.centroids, &mut hints)
+        .expect("placed");
+    let at_projections = domain.evaluate(&projected).expect("rvd").energy;
     let (_, report) = optimise(&mesh, start, &config(3, 1)).expect("optimise");
     let first = report
         .iterations
@@ -774,9 +830,10 @@ fn config_parses_with_defaults_and_refuses_unknown_fields() {
         (
             default.lloyd_iterations,
             default.lbfgs_iterations,
-            default.lbfgs_memory
+            default.lbfgs_memory,
+            default.lloyd_over_relaxation
         ),
-        (5, 30, 7)
+        (5, 30, 7, 1.8)
     );
     let text = r#"{"lbfgs_iterations": 12, "dimension": {"Anisotropic": {"factor": 0.04}},
                    "stop": {"relative_gradient": 1e-6}}"#;
@@ -825,6 +882,19 @@ fn bad_input_gets_a_typed_error() {
             field: "lbfgs_memory"
         })
     );
+    for omega in [0.0, 2.0, f64::NAN] {
+        let cfg = CvtConfig {
+            lloyd_over_relaxation: omega,
+            ..CvtConfig::default()
+        };
+        assert_eq!(
+            run(seeds.clone(), &cfg),
+            Some(CvtError::BadConfig {
+                field: "lloyd_over_relaxation"
+            }),
+            "omega {omega}"
+        );
+    }
     let cfg = CvtConfig {
         dimension: Dimension::Anisotropic { factor: -1.0 },
         ..CvtConfig::default()
