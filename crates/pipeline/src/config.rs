@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::flux::TimeRule;
 use crate::remesh::RemeshConfig;
-use crate::sampling::EdgeBounds;
+use crate::sampling::{EdgeBounds, Sizing};
 
 /// The tracker's weight `μ` of the volume optimisation's smoothness term (dimensionless; see
 /// [`VolumeConfig::smoothing`], whose own default is `1e-4`).
@@ -51,8 +51,13 @@ impl Default for TrackerConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RemeshingConfig {
-    /// Edge-length band, relative to the initial surface's mean edge length.
+    /// Edge-length band, relative to the local target length.
     pub edge_bounds: EdgeBounds,
+    /// How the target length varies over the surface around the reference length (the
+    /// initial surface's mean edge): default [`Sizing::Curvature`] with its defaults. Unless
+    /// it is [`Sizing::Uniform`], each step also gives the CVT the density that matches it,
+    /// so `remesh.cvt.density` must be left uniform.
+    pub sizing: Sizing,
     /// CVT iterations, isotropic or anisotropic, repair budget. The default is lighter than
     /// a remeshing from scratch (2 Lloyd and 8 L-BFGS iterations), since the seeds start
     /// from the previous, already optimised, surface.
@@ -80,6 +85,7 @@ impl Default for RemeshingConfig {
         remesh.cvt.evaluate_final = false;
         Self {
             edge_bounds: EdgeBounds::default(),
+            sizing: Sizing::default(),
             remesh,
             volume: Some(VolumeConfig {
                 smoothing: TRACKING_VOLUME_SMOOTHING,

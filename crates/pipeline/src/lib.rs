@@ -23,5 +23,8 @@ pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;
 pub use remesh::{RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};
 pub use report::{PhaseTimings, StageVolumes, StepReport};
-pub use sampling::{EdgeBounds, SamplingReport, adaptive_samples};
+pub use sampling::{
+    CurvatureSizing, EdgeBounds, Samples, SamplingError, SamplingReport, Sizing, SizingField,
+    adaptive_samples,
+};
 pub use tracker::{FrontTracker, TrackerError};

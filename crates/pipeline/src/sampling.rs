@@ -1,20 +1,33 @@
-//! Adaptive sampling (Lopez & Lévy 2012, Algorithm 1): the seeds of the next remeshing are
-//! the advected surface's vertices, plus the midpoint of every edge whose length left the
-//! allowed band, less both end points of every edge that became too short.
+//! Adaptive sampling (Lopez & Lévy 2012, Algorithm 1), with a target edge length that may
+//! vary over the surface: the seeds of the next remeshing are the advected surface's
+//! vertices, plus the midpoint of every edge whose length left its allowed band, less both
+//! end points of every edge that became too short (short edges taken as a matching, in edge
+//! order: one whose end point already went with another edge is left).
+//!
+//! The band of an edge is `[min_factor · h, max_factor · h]` for the smaller target length
+//! `h` of its two end points. [`Sizing::Uniform`] sets `h` to the reference length (the
+//! initial surface's mean edge) everywhere, as the seed paper does. [`Sizing::Curvature`]
+//! shortens it where the surface bends, so that the normal turns by at most a fixed angle
+//! along an edge: `h = angle / κ`, `κ` the largest normal curvature seen along the vertex's
+//! edges, clamped to `[min_factor, 1] ×` the reference and graded so that it grows by at most
+//! `gradation` per unit of distance. The same field gives the CVT its density
+//! `ρ = (reference / h)⁴` (cells of a density CVT scale like `ρ^(-1/4)`).
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+use std::fmt;
 
 use glam::DVec3;
 use meniscus_mesh::{Adjacency, MeshError, TriMesh};
 use serde::{Deserialize, Serialize};
 
-/// The allowed edge-length band, as factors of a reference length (the initial surface's
-/// mean edge, fixed for the whole run).
+/// The allowed edge-length band, as factors of the local target length.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EdgeBounds {
-    /// Edges shorter than `min_factor × reference` are collapsed to their midpoint
-    /// (default 0.5).
+    /// Edges shorter than `min_factor × h` are collapsed to their midpoint (default 0.5).
     pub min_factor: f64,
-    /// Edges longer than `max_factor × reference` get their midpoint added (default 1.5).
+    /// Edges longer than `max_factor × h` get their midpoint added (default 1.5).
     pub max_factor: f64,
 }
 
@@ -27,45 +40,278 @@ impl Default for EdgeBounds {
     }
 }
 
+/// How the target edge length `h` varies over the surface.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Sizing {
+    /// The reference length everywhere (the seed paper's sampling).
+    Uniform,
+    /// Shorter where the surface bends (see the module documentation).
+    Curvature(CurvatureSizing),
+}
+
+impl Default for Sizing {
+    fn default() -> Self {
+        Sizing::Curvature(CurvatureSizing::default())
+    }
+}
+
+/// Parameters of [`Sizing::Curvature`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurvatureSizing {
+    /// The angle, in radians, the normal may turn along one edge (default 0.35, about 20°;
+    /// a half circle then gets about nine edges).
+    pub angle_per_edge: f64,
+    /// The shortest target length, as a factor of the reference length (default 0.3).
+    pub min_factor: f64,
+    /// How fast the target length may grow with distance (dimensionless, default 0.15): `h`
+    /// is at most `h(u) + gradation × |x − u|` for every vertex `u`, along edges.
+    pub gradation: f64,
+}
+
+impl Default for CurvatureSizing {
+    fn default() -> Self {
+        Self {
+            angle_per_edge: 0.35,
+            min_factor: 0.3,
+            gradation: 0.15,
+        }
+    }
+}
+
+impl Sizing {
+    /// Whether every parameter is in its documented range: `None`, or the name of the first
+    /// one that is not.
+    pub fn invalid_field(&self) -> Option<&'static str> {
+        match self {
+            Sizing::Uniform => None,
+            Sizing::Curvature(c) => {
+                if !(c.angle_per_edge.is_finite() && c.angle_per_edge > 0.0) {
+                    Some("angle_per_edge")
+                } else if !(c.min_factor > 0.0 && c.min_factor <= 1.0) {
+                    Some("min_factor")
+                } else if !(c.gradation.is_finite() && c.gradation > 0.0) {
+                    Some("gradation")
+                } else {
+                    None
+                }
+            }
+        }
+    }
+}
+
+/// A target edge length per vertex of one surface.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SizingField {
+    reference: f64,
+    lengths: Vec<f64>,
+}
+
+impl SizingField {
+    /// The target lengths of `surface`'s vertices under `sizing`, for the reference length
+    /// `reference` (positive and finite; [`adaptive_samples`] checks it).
+    fn of(
+        surface: &TriMesh,
+        adjacency: &Adjacency,
+        reference: f64,
+        sizing: &Sizing,
+    ) -> SizingField {
+        let n = surface.vertex_count();
+        let lengths = match sizing {
+            Sizing::Uniform => vec![reference; n],
+            Sizing::Curvature(c) => curvature_lengths(surface, adjacency, reference, c),
+        };
+        SizingField { reference, lengths }
+    }
+
+    /// The reference length.
+    pub fn reference(&self) -> f64 {
+        self.reference
+    }
+
+    /// The target length of each vertex.
+    pub fn lengths(&self) -> &[f64] {
+        &self.lengths
+    }
+
+    /// Whether the target is the reference length at every vertex.
+    pub fn is_uniform(&self) -> bool {
+        self.lengths.iter().all(|&h| h == self.reference)
+    }
+
+    /// The CVT density that makes cells follow the field: `(reference / h)⁴` per vertex.
+    pub fn density(&self) -> Vec<f64> {
+        self.lengths
+            .iter()
+            .map(|&h| (self.reference / h).powi(4))
+            .collect()
+    }
+}
+
+/// `angle / κ` per vertex, clamped and graded (see [`CurvatureSizing`]).
+fn curvature_lengths(
+    surface: &TriMesh,
+    adjacency: &Adjacency,
+    reference: f64,
+    c: &CurvatureSizing,
+) -> Vec<f64> {
+    let positions = surface.positions();
+    let normals = surface.vertex_normals();
+    let shortest = c.min_factor * reference;
+    let mut lengths: Vec<f64> = (0..positions.len())
+        .map(|v| {
+            // The normal curvature along edge (v, u) from the circle through u tangent to
+            // the surface at v: 2 |n·e| / |e|² (exact on a sphere).
+            let p = positions[v];
+            let n = normals[v];
+            let curvature = adjacency
+                .vertex_neighbors(v)
+                .iter()
+                .map(|&u| {
+                    let e = positions[u as usize] - p;
+                    let e2 = e.length_squared();
+                    if e2 > 0.0 {
+                        2.0 * n.dot(e).abs() / e2
+                    } else {
+                        0.0
+                    }
+                })
+                .fold(0.0, f64::max);
+            let h = if curvature > 0.0 {
+                c.angle_per_edge / curvature
+            } else {
+                reference
+            };
+            h.clamp(shortest, reference)
+        })
+        .collect();
+    grade(&mut lengths, positions, adjacency, c.gradation);
+    lengths
+}
+
+/// Lowers `lengths` to the largest field below it that grows by at most `gradation` per unit
+/// of distance along edges (Dijkstra from the shortest targets; ties by vertex index, so the
+/// result is deterministic).
+fn grade(lengths: &mut [f64], positions: &[DVec3], adjacency: &Adjacency, gradation: f64) {
+    // Non-negative f64s order like their bit patterns.
+    let mut queue: BinaryHeap<Reverse<(u64, u32)>> = lengths
+        .iter()
+        .enumerate()
+        .map(|(v, h)| Reverse((h.to_bits(), v as u32)))
+        .collect();
+    while let Some(Reverse((bits, v))) = queue.pop() {
+        let h = f64::from_bits(bits);
+        if h > lengths[v as usize] {
+            continue;
+        }
+        let p = positions[v as usize];
+        for &u in adjacency.vertex_neighbors(v as usize) {
+            let bound = h + gradation * p.distance(positions[u as usize]);
+            if bound < lengths[u as usize] {
+                lengths[u as usize] = bound;
+                queue.push(Reverse((bound.to_bits(), u)));
+            }
+        }
+    }
+}
+
 /// What the sampling did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct SamplingReport {
     /// Vertices of the advected surface.
     pub vertices: usize,
-    /// Edges shorter than the band (each adds its midpoint and removes its end points).
+    /// Edges shorter than the band.
     pub short_edges: usize,
+    /// Short edges collapsed to their midpoint (each adds its midpoint and removes its end
+    /// points; a short edge is not collapsed when an end point already went with another).
+    pub collapsed_edges: usize,
     /// Edges longer than the band (each adds its midpoint).
     pub long_edges: usize,
     /// Vertices removed as end points of short edges.
     pub removed_vertices: usize,
     /// Seeds returned.
     pub seeds: usize,
+    /// The shortest target length over the surface, as a factor of the reference length.
+    pub min_size_factor: f64,
 }
 
-/// The seeds for remeshing `surface` with edge lengths kept in `[min_len, max_len]`: kept
-/// vertices in vertex order, then midpoints in edge order (deterministic).
+/// Why a sampling failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SamplingError {
+    /// The surface has no edge adjacency (it is not an edge-manifold mesh).
+    Mesh(MeshError),
+    /// The reference length is not positive and finite.
+    BadReference {
+        /// The length given.
+        reference: f64,
+    },
+}
+
+impl fmt::Display for SamplingError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SamplingError::Mesh(e) => write!(f, "{e}"),
+            SamplingError::BadReference { reference } => write!(
+                f,
+                "the reference edge length {reference} is not positive and finite"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SamplingError {}
+
+/// Seeds for the next remeshing and the sizing field they were drawn for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Samples {
+    /// Kept vertices in vertex order, then midpoints in edge order (deterministic).
+    pub seeds: Vec<DVec3>,
+    /// The target edge length at each vertex of the sampled surface.
+    pub sizes: SizingField,
+    /// What the sampling did.
+    pub report: SamplingReport,
+}
+
+/// The seeds for remeshing `surface` so that each edge's length stays in `bounds` times the
+/// smaller target length of its end points, the targets following `sizing` around the
+/// `reference` length.
 pub fn adaptive_samples(
     surface: &TriMesh,
-    min_len: f64,
-    max_len: f64,
-) -> Result<(Vec<DVec3>, SamplingReport), MeshError> {
-    let adjacency = Adjacency::try_new(surface)?;
+    reference: f64,
+    sizing: &Sizing,
+    bounds: EdgeBounds,
+) -> Result<Samples, SamplingError> {
+    if !(reference.is_finite() && reference > 0.0) {
+        return Err(SamplingError::BadReference { reference });
+    }
+    let adjacency = Adjacency::try_new(surface).map_err(SamplingError::Mesh)?;
+    let sizes = SizingField::of(surface, &adjacency, reference, sizing);
     let positions = surface.positions();
     let mut removed = vec![false; positions.len()];
     let mut midpoints = Vec::new();
     let mut report = SamplingReport {
         vertices: positions.len(),
+        min_size_factor: sizes.lengths.iter().copied().fold(reference, f64::min) / reference,
         ..SamplingReport::default()
     };
     for &[a, b] in adjacency.edges() {
         let (pa, pb) = (positions[a as usize], positions[b as usize]);
+        let h = sizes.lengths[a as usize].min(sizes.lengths[b as usize]);
         let length = pa.distance(pb);
-        if length < min_len {
+        if length < bounds.min_factor * h {
             report.short_edges += 1;
-            removed[a as usize] = true;
-            removed[b as usize] = true;
-            midpoints.push((pa + pb) * 0.5);
-        } else if length > max_len {
+            // A matching: an edge collapses only if neither end point went with an earlier
+            // one, so each collapse trades two seeds for one. (Collapsing every short edge
+            // adds one midpoint per edge but removes each vertex once: a patch of short
+            // edges would triple its seeds at every step.)
+            if !removed[a as usize] && !removed[b as usize] {
+                report.collapsed_edges += 1;
+                removed[a as usize] = true;
+                removed[b as usize] = true;
+                midpoints.push((pa + pb) * 0.5);
+            }
+        } else if length > bounds.max_factor * h {
             report.long_edges += 1;
             midpoints.push((pa + pb) * 0.5);
         }
@@ -79,5 +325,9 @@ pub fn adaptive_samples(
     report.removed_vertices = positions.len() - seeds.len();
     seeds.extend(midpoints);
     report.seeds = seeds.len();
-    Ok((seeds, report))
+    Ok(Samples {
+        seeds,
+        sizes,
+        report,
+    })
 }

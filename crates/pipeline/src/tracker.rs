@@ -6,6 +6,7 @@ use std::fmt;
 use std::time::Instant;
 
 use glam::DVec3;
+use meniscus_cvt::Density;
 use meniscus_fields::{AdvectionError, VelocityField, advect};
 use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
@@ -14,7 +15,7 @@ use meniscus_volume::{VolumeError, optimise_volume};
 use crate::flux::{FluxError, TimeRule, step_volume_change};
 use crate::remesh::{RemeshError, remesh};
 use crate::report::StageVolumes;
-use crate::sampling::adaptive_samples;
+use crate::sampling::{SamplingError, adaptive_samples};
 use crate::{PhaseTimings, StepReport, TrackerConfig, VolumeTarget};
 
 /// Why a tracker could not be built or a step could not be taken.
@@ -62,7 +63,7 @@ pub enum TrackerError {
         /// The step being taken.
         step: u64,
         /// Why.
-        error: MeshError,
+        error: SamplingError,
     },
     /// The adaptive sampling of step `step` asked for more seeds than
     /// [`crate::RemeshingConfig::max_seeds`] (the time step is too large for the mesh).
@@ -186,6 +187,20 @@ impl FrontTracker {
                     expected: "0 <= min_factor < max_factor, both finite",
                 });
             }
+            if let Some(field) = remeshing.sizing.invalid_field() {
+                let (field, expected) = match field {
+                    "angle_per_edge" => ("remeshing.sizing.angle_per_edge", "finite and > 0"),
+                    "min_factor" => ("remeshing.sizing.min_factor", "in (0, 1]"),
+                    _ => ("remeshing.sizing.gradation", "finite and > 0"),
+                };
+                return Err(TrackerError::InvalidConfig { field, expected });
+            }
+            if remeshing.remesh.cvt.density != Density::Uniform {
+                return Err(TrackerError::InvalidConfig {
+                    field: "remeshing.remesh.cvt.density",
+                    expected: "Uniform (each step's density comes from remeshing.sizing)",
+                });
+            }
             if matches!(remeshing.volume_target, VolumeTarget::Flux { .. })
                 && remeshing
                     .volume
@@ -297,23 +312,31 @@ impl FrontTracker {
             None => advected,
             Some(config) => {
                 let started = Instant::now();
-                let (min_len, max_len) = (
-                    config.edge_bounds.min_factor * self.reference_edge,
-                    config.edge_bounds.max_factor * self.reference_edge,
-                );
-                let (seeds, sampled) = adaptive_samples(&advected, min_len, max_len)
-                    .map_err(|error| TrackerError::Sampling { step, error })?;
-                if seeds.len() > config.max_seeds {
+                let samples = adaptive_samples(
+                    &advected,
+                    self.reference_edge,
+                    &config.sizing,
+                    config.edge_bounds,
+                )
+                .map_err(|error| TrackerError::Sampling { step, error })?;
+                if samples.seeds.len() > config.max_seeds {
                     return Err(TrackerError::TooManySeeds {
                         step,
-                        seeds: seeds.len(),
+                        seeds: samples.seeds.len(),
                         limit: config.max_seeds,
                     });
                 }
-                sampling = Some(sampled);
+                sampling = Some(samples.report);
+                let remesh_config = if samples.sizes.is_uniform() {
+                    std::borrow::Cow::Borrowed(&config.remesh)
+                } else {
+                    let mut c = config.remesh.clone();
+                    c.cvt.density = Density::PerVertex(samples.sizes.density());
+                    std::borrow::Cow::Owned(c)
+                };
                 timings.sampling = started.elapsed().as_secs_f64();
 
-                let remeshed = remesh(&advected, &seeds, &config.remesh)
+                let remeshed = remesh(&advected, &samples.seeds, &remesh_config)
                     .map_err(|error| TrackerError::Remesh { step, error })?;
                 timings.prepare = remeshed.report.timings.prepare;
                 timings.cvt = remeshed.report.timings.cvt;

@@ -7,7 +7,8 @@ use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::measures::SurfaceMeasures;
 use meniscus_mesh::{Openness, TriMesh};
 use meniscus_pipeline::{
-    FrontTracker, RemeshConfig, TrackerConfig, TrackerError, adaptive_samples, remesh,
+    EdgeBounds, FrontTracker, RemeshConfig, SamplingError, Sizing, TrackerConfig, TrackerError,
+    adaptive_samples, remesh,
 };
 
 fn sphere() -> TriMesh {
@@ -101,26 +102,56 @@ fn errors_name_the_step_and_the_vertex() {
     ));
 }
 
-/// Sampling on a sphere scaled so that every edge is too long (each adds its midpoint) or
-/// too short (each removes its end points and adds its midpoint).
+/// Uniform sampling of a sphere with bands chosen so that every edge is too long (each adds
+/// its midpoint) or too short.
 #[test]
 fn adaptive_sampling_follows_the_edge_band() {
     let mesh = sphere();
     let edges = 3 * mesh.triangle_count() / 2;
     let mean = mesh.mean_edge_length();
-    let (seeds, report) = adaptive_samples(&mesh, 0.0, 0.1 * mean).expect("sample");
+    let sample = |reference: f64, min_factor: f64, max_factor: f64| {
+        let bounds = EdgeBounds {
+            min_factor,
+            max_factor,
+        };
+        adaptive_samples(&mesh, reference, &Sizing::Uniform, bounds).expect("sample")
+    };
+    let all_long = sample(0.1 * mean, 0.0, 1.0);
     assert_eq!(
-        (report.long_edges, report.short_edges, seeds.len()),
+        (
+            all_long.report.long_edges,
+            all_long.report.short_edges,
+            all_long.seeds.len()
+        ),
         (edges, 0, mesh.vertex_count() + edges)
     );
-    let (seeds, report) = adaptive_samples(&mesh, 10.0 * mean, 20.0 * mean).expect("sample");
+    // Short edges collapse as a matching: each collapse trades two seeds for one, and every
+    // short edge left has an end point that went with another (at least a quarter of the
+    // vertices are matched).
+    let all_short = sample(20.0 * mean, 0.5, 1.0);
+    let collapsed = all_short.report.collapsed_edges;
     assert_eq!(
-        (report.short_edges, report.removed_vertices, seeds.len()),
-        (edges, mesh.vertex_count(), edges)
+        (
+            all_short.report.short_edges,
+            all_short.report.removed_vertices,
+            all_short.seeds.len()
+        ),
+        (edges, 2 * collapsed, mesh.vertex_count() - collapsed)
     );
-    let (seeds, report) = adaptive_samples(&mesh, 0.1 * mean, 10.0 * mean).expect("sample");
-    assert_eq!((report.short_edges, report.long_edges), (0, 0));
-    assert_eq!(seeds, mesh.positions());
+    assert!(
+        4 * collapsed >= mesh.vertex_count(),
+        "{collapsed} collapses"
+    );
+    let inside = sample(10.0 * mean, 0.01, 1.0);
+    assert_eq!(
+        (inside.report.short_edges, inside.report.long_edges),
+        (0, 0)
+    );
+    assert_eq!(inside.seeds, mesh.positions());
+    assert!(matches!(
+        adaptive_samples(&mesh, 0.0, &Sizing::Uniform, EdgeBounds::default()),
+        Err(SamplingError::BadReference { .. })
+    ));
 }
 
 #[test]
