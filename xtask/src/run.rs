@@ -57,13 +57,18 @@ pub struct MetricsRow {
     pub remeshed_min_angle_deg: f64,
     /// See [`MetricsRow::remeshed_min_angle_deg`].
     pub remeshed_mean_radius_ratio: f64,
+    /// Extra CVT rounds the quality guard ran.
+    pub guard_rounds: usize,
+    /// The sampling's shortest target edge, relative to the reference length (NaN when the
+    /// step did not remesh).
+    pub min_size_factor: f64,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
 mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds,\
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
 t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
-remeshed_mean_radius_ratio";
+remeshed_mean_radius_ratio,guard_rounds,min_size_factor";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -86,6 +91,8 @@ impl MetricsRow {
             flux_change: f64::NAN,
             remeshed_min_angle_deg: f64::NAN,
             remeshed_mean_radius_ratio: f64::NAN,
+            guard_rounds: 0,
+            min_size_factor: f64::NAN,
         }
     }
 
@@ -118,6 +125,11 @@ impl MetricsRow {
                 .quality_remeshed
                 .as_ref()
                 .map_or(f64::NAN, |q| q.mean_radius_ratio),
+            guard_rounds: report.remesh.as_ref().map_or(0, |r| r.guard_rounds.len()),
+            min_size_factor: report
+                .sampling
+                .as_ref()
+                .map_or(f64::NAN, |s| s.min_size_factor),
         }
     }
 
@@ -126,7 +138,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4}",
             self.step,
             self.time,
             self.vertices,
@@ -157,6 +169,8 @@ impl MetricsRow {
             self.timings.flux,
             self.remeshed_min_angle_deg,
             self.remeshed_mean_radius_ratio,
+            self.guard_rounds,
+            self.min_size_factor,
         );
     }
 }

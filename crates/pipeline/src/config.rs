@@ -5,7 +5,7 @@ use meniscus_volume::VolumeConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::flux::TimeRule;
-use crate::remesh::RemeshConfig;
+use crate::remesh::{QualityGuard, RemeshConfig};
 use crate::sampling::{EdgeBounds, Sizing};
 
 /// The tracker's weight `μ` of the volume optimisation's smoothness term (dimensionless; see
@@ -60,7 +60,8 @@ pub struct RemeshingConfig {
     pub sizing: Sizing,
     /// CVT iterations, isotropic or anisotropic, repair budget. The default is lighter than
     /// a remeshing from scratch (2 Lloyd and 8 L-BFGS iterations), since the seeds start
-    /// from the previous, already optimised, surface.
+    /// from the previous, already optimised, surface, with the default [`QualityGuard`]
+    /// (up to two more such rounds when the dual has an angle below 30°).
     pub remesh: RemeshConfig,
     /// Local volume optimisation (default on, with the defaults of [`VolumeConfig`] except
     /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it.
@@ -83,6 +84,7 @@ impl Default for RemeshingConfig {
         remesh.cvt.lloyd_iterations = 2;
         remesh.cvt.lbfgs_iterations = 8;
         remesh.cvt.evaluate_final = false;
+        remesh.quality_guard = Some(QualityGuard::default());
         Self {
             edge_bounds: EdgeBounds::default(),
             sizing: Sizing::default(),

@@ -21,7 +21,7 @@ pub use config::{InvariantChecks, RemeshingConfig, TrackerConfig, VolumeTarget};
 pub use flux::{FluxError, FluxReport, TimeRule, step_volume_change, surface_flux};
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;
-pub use remesh::{RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};
+pub use remesh::{QualityGuard, RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};
 pub use report::{PhaseTimings, StageVolumes, StepReport};
 pub use sampling::{
     CurvatureSizing, EdgeBounds, Samples, SamplingError, SamplingReport, Sizing, SizingField,

@@ -9,6 +9,7 @@ use std::time::Instant;
 use glam::DVec3;
 use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Dimension, optimise_on};
 use meniscus_mesh::TriMesh;
+use meniscus_mesh::quality::QualityReport;
 use meniscus_rvd::{Point, RvdConfig, RvdError};
 use meniscus_topology::{ConformationConfig, DualError, FixReport, conform, dual_surface};
 use serde::{Deserialize, Serialize};
@@ -21,6 +22,39 @@ pub struct RemeshConfig {
     pub cvt: CvtConfig,
     /// The budget of the ball-property repair.
     pub conformation: ConformationConfig,
+    /// More CVT rounds when the dual comes out with a small angle (default `None`: the
+    /// iterations of `cvt` only).
+    pub quality_guard: Option<QualityGuard>,
+}
+
+/// Further CVT rounds for a remeshing whose dual has a triangle with a small angle: the
+/// optimisation is resumed from the dual's vertices (repair seeds included), then repaired
+/// and dualised again, until the smallest angle is reached or the rounds run out; the dual
+/// with the largest smallest angle is kept. A CVT that stopped short of convergence, where a density or a
+/// fresh sampling moved many seeds, is what leaves such triangles; most steps of a tracking
+/// run never need a round.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QualityGuard {
+    /// The smallest angle, in degrees, a dual may have without another round (default 30).
+    pub min_angle_deg: f64,
+    /// Rounds allowed (default 2).
+    pub max_rounds: usize,
+    /// Lloyd iterations per round (default 2).
+    pub lloyd_iterations: usize,
+    /// L-BFGS iterations per round (default 8).
+    pub lbfgs_iterations: usize,
+}
+
+impl Default for QualityGuard {
+    fn default() -> Self {
+        Self {
+            min_angle_deg: 30.0,
+            max_rounds: 2,
+            lloyd_iterations: 2,
+            lbfgs_iterations: 8,
+        }
+    }
 }
 
 /// Wall time of each remeshing phase, in seconds.
@@ -41,8 +75,11 @@ pub struct RemeshTimings {
 pub struct RemeshReport {
     /// The CVT optimisation.
     pub cvt: CvtReport,
-    /// The ball-property repair.
+    /// The ball-property repair (of the last round).
     pub conformation: FixReport,
+    /// The smallest angle of the best dual so far before each round of the quality guard, in
+    /// degrees (empty when no round ran).
+    pub guard_rounds: Vec<f64>,
     /// Seeds given.
     pub input_seeds: usize,
     /// Vertices of the new surface.
@@ -146,9 +183,78 @@ fn remesh_on<const D: usize>(
     started: Instant,
 ) -> Result<Remeshed, RemeshError> {
     let prepare = started.elapsed().as_secs_f64();
+    let mut timings = RemeshTimings {
+        prepare,
+        ..RemeshTimings::default()
+    };
+    let (mut mesh, conformation, cvt) = optimise_and_dualise(
+        domain,
+        seeds,
+        &config.cvt,
+        &config.conformation,
+        &mut timings,
+    )?;
+    let mut conformation = conformation;
+    let mut guard_rounds = Vec::new();
+    if let Some(guard) = &config.quality_guard {
+        let resumed = CvtConfig {
+            lloyd_iterations: guard.lloyd_iterations,
+            lbfgs_iterations: guard.lbfgs_iterations,
+            evaluate_final: false,
+            ..config.cvt.clone()
+        };
+        // Each round resumes from the previous round's seeds; the dual with the largest
+        // smallest angle is kept.
+        let mut best_angle = QualityReport::of(&mesh).min_angle_deg;
+        let mut resume_from = mesh.positions().to_vec();
+        while best_angle < guard.min_angle_deg && guard_rounds.len() < guard.max_rounds {
+            guard_rounds.push(best_angle);
+            let (m, c, _) = optimise_and_dualise(
+                domain,
+                &resume_from,
+                &resumed,
+                &config.conformation,
+                &mut timings,
+            )?;
+            let angle = QualityReport::of(&m).min_angle_deg;
+            resume_from = m.positions().to_vec();
+            if angle > best_angle {
+                best_angle = angle;
+                mesh = m;
+                conformation = c;
+            }
+        }
+    }
+    // The dual's vertices are the (spatial parts of the) seeds themselves.
+    let seeds_out: Vec<DVec3> = mesh.positions().to_vec();
+    let report = RemeshReport {
+        cvt,
+        conformation,
+        guard_rounds,
+        input_seeds: seeds.len(),
+        vertices: mesh.vertex_count(),
+        triangles: mesh.triangle_count(),
+        timings,
+    };
+    Ok(Remeshed {
+        mesh,
+        seeds: seeds_out,
+        report,
+    })
+}
+
+/// One CVT optimisation from `seeds`, the ball-property repair and the dual, adding their
+/// times to `timings`.
+fn optimise_and_dualise<const D: usize>(
+    domain: &CvtDomain<D>,
+    seeds: &[DVec3],
+    cvt: &CvtConfig,
+    conformation: &ConformationConfig,
+    timings: &mut RemeshTimings,
+) -> Result<(TriMesh, FixReport, CvtReport), RemeshError> {
     let t = Instant::now();
-    let (optimised, cvt) = optimise_on(domain, seeds, &config.cvt)?;
-    let cvt_seconds = t.elapsed().as_secs_f64();
+    let (optimised, report) = optimise_on(domain, seeds, cvt)?;
+    timings.cvt += t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let as_points: Vec<Point<D>> = optimised
@@ -166,9 +272,9 @@ fn remesh_on<const D: usize>(
         domain.surface(),
         &lifted,
         &RvdConfig::default(),
-        &config.conformation,
+        conformation,
     )?;
-    let conformation_seconds = t.elapsed().as_secs_f64();
+    timings.conformation += t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let dual =
@@ -178,26 +284,6 @@ fn remesh_on<const D: usize>(
                 conformation: Box::new(conformed.report.clone()),
             }
         })?;
-    let dual_seconds = t.elapsed().as_secs_f64();
-    let mesh = dual.into_mesh();
-    // The dual's vertices are the (spatial parts of the) seeds themselves.
-    let seeds_out: Vec<DVec3> = mesh.positions().to_vec();
-    let report = RemeshReport {
-        cvt,
-        conformation: conformed.report,
-        input_seeds: seeds.len(),
-        vertices: mesh.vertex_count(),
-        triangles: mesh.triangle_count(),
-        timings: RemeshTimings {
-            prepare,
-            cvt: cvt_seconds,
-            conformation: conformation_seconds,
-            dual: dual_seconds,
-        },
-    };
-    Ok(Remeshed {
-        mesh,
-        seeds: seeds_out,
-        report,
-    })
+    timings.dual += t.elapsed().as_secs_f64();
+    Ok((dual.into_mesh(), conformed.report, report))
 }

@@ -5,10 +5,11 @@ use glam::DVec3;
 use meniscus_fields::{FieldScale, RigidRotationConfig, RigidRotationField, VelocityField};
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::measures::SurfaceMeasures;
+use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{Openness, TriMesh};
 use meniscus_pipeline::{
-    EdgeBounds, FrontTracker, RemeshConfig, SamplingError, Sizing, TrackerConfig, TrackerError,
-    adaptive_samples, remesh,
+    EdgeBounds, FrontTracker, QualityGuard, RemeshConfig, SamplingError, Sizing, TrackerConfig,
+    TrackerError, adaptive_samples, remesh,
 };
 
 fn sphere() -> TriMesh {
@@ -166,4 +167,43 @@ fn remesh_gives_a_closed_surface_with_the_requested_vertices() {
     );
     assert_eq!(remeshed.seeds, remeshed.mesh.positions());
     assert!(remeshed.report.conformation.conforming);
+}
+
+/// Random seeds left unoptimised give a dual with small angles; the guard resumes the CVT
+/// until the smallest angle is reached, and does nothing for a dual that already has it.
+#[test]
+fn quality_guard_resumes_the_cvt_until_the_smallest_angle_is_reached() {
+    let mesh = icosphere(DVec3::ZERO, 1.0, 24);
+    let seeds = meniscus_cvt::random_surface_points(&mesh, 500, 3).expect("seeds");
+    let guard = QualityGuard {
+        min_angle_deg: 25.0,
+        max_rounds: 4,
+        lloyd_iterations: 5,
+        lbfgs_iterations: 10,
+    };
+    let mut config = RemeshConfig::default();
+    config.cvt.lloyd_iterations = 0;
+    config.cvt.lbfgs_iterations = 0;
+    let unguarded = remesh(&mesh, &seeds, &config).expect("remesh");
+    let first = QualityReport::of(&unguarded.mesh).min_angle_deg;
+    assert!(first < 25.0, "random seeds gave {first} deg");
+    assert!(unguarded.report.guard_rounds.is_empty());
+
+    config.quality_guard = Some(guard);
+    let guarded = remesh(&mesh, &seeds, &config).expect("remesh");
+    let rounds = &guarded.report.guard_rounds;
+    assert_eq!(rounds[0], first);
+    assert!(rounds.len() < guard.max_rounds, "{rounds:?}");
+    let last = QualityReport::of(&guarded.mesh).min_angle_deg;
+    assert!(last >= 25.0, "{last} deg after {rounds:?}");
+    guarded.mesh.validate(Openness::Closed).expect("closed");
+    assert_eq!(guarded.seeds, guarded.mesh.positions());
+
+    config.quality_guard = Some(QualityGuard {
+        min_angle_deg: 0.0,
+        ..guard
+    });
+    let untouched = remesh(&mesh, &seeds, &config).expect("remesh");
+    assert!(untouched.report.guard_rounds.is_empty());
+    assert_eq!(untouched.mesh.positions(), unguarded.mesh.positions());
 }
