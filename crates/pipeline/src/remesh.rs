@@ -38,7 +38,7 @@ pub struct RemeshConfig {
 pub struct QualityGuard {
     /// The smallest angle, in degrees, a dual may have without another round (default 30).
     pub min_angle_deg: f64,
-    /// Rounds allowed (default 2).
+    /// Rounds allowed (default 4).
     pub max_rounds: usize,
     /// Lloyd iterations per round (default 2).
     pub lloyd_iterations: usize,
@@ -50,7 +50,7 @@ impl Default for QualityGuard {
     fn default() -> Self {
         Self {
             min_angle_deg: 30.0,
-            max_rounds: 2,
+            max_rounds: 4,
             lloyd_iterations: 2,
             lbfgs_iterations: 8,
         }
