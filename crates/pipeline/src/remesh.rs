@@ -8,8 +8,9 @@ use std::time::Instant;
 
 use glam::DVec3;
 use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Dimension, optimise_on};
+use meniscus_mesh::Adjacency;
 use meniscus_mesh::TriMesh;
-use meniscus_mesh::quality::QualityReport;
+use meniscus_mesh::quality::{QualityReport, angles_deg};
 use meniscus_rvd::{Point, RvdConfig, RvdError};
 use meniscus_topology::{ConformationConfig, DualError, FixReport, conform, dual_surface};
 use serde::{Deserialize, Serialize};
@@ -28,8 +29,9 @@ pub struct RemeshConfig {
 }
 
 /// Further CVT rounds for a remeshing whose dual has a triangle with a small angle: the
-/// optimisation is resumed from the dual's vertices (repair seeds included), then repaired
-/// and dualised again, until the smallest angle is reached or the rounds run out; the dual
+/// optimisation is resumed from the dual's vertices (repair seeds included; those of the
+/// small-angle triangles first moved to the mean of their neighbours), then repaired and
+/// dualised again, until the smallest angle is reached or the rounds run out; the dual
 /// with the largest smallest angle is kept. A CVT that stopped short of convergence, where a density or a
 /// fresh sampling moved many seeds, is what leaves such triangles; most steps of a tracking
 /// run never need a round.
@@ -206,7 +208,7 @@ fn remesh_on<const D: usize>(
         // Each round resumes from the previous round's seeds; the dual with the largest
         // smallest angle is kept.
         let mut best_angle = QualityReport::of(&mesh).min_angle_deg;
-        let mut resume_from = mesh.positions().to_vec();
+        let mut resume_from = relax_small_angles(&mesh, guard.min_angle_deg);
         while best_angle < guard.min_angle_deg && guard_rounds.len() < guard.max_rounds {
             guard_rounds.push(best_angle);
             let (m, c, _) = optimise_and_dualise(
@@ -217,7 +219,7 @@ fn remesh_on<const D: usize>(
                 &mut timings,
             )?;
             let angle = QualityReport::of(&m).min_angle_deg;
-            resume_from = m.positions().to_vec();
+            resume_from = relax_small_angles(&m, guard.min_angle_deg);
             if angle > best_angle {
                 best_angle = angle;
                 mesh = m;
@@ -241,6 +243,36 @@ fn remesh_on<const D: usize>(
         seeds: seeds_out,
         report,
     })
+}
+
+/// The vertices of `mesh`, those of every triangle with an angle below `min_angle_deg` moved
+/// to the mean of their neighbours: a CVT resumed from the mesh as it is can settle back into
+/// the same local minimum, and this nudges it out (the CVT puts the points back on the
+/// surface).
+fn relax_small_angles(mesh: &TriMesh, min_angle_deg: f64) -> Vec<DVec3> {
+    let positions = mesh.positions();
+    let mut moved = positions.to_vec();
+    let Ok(adjacency) = Adjacency::try_new(mesh) else {
+        return moved;
+    };
+    let mut bad = vec![false; positions.len()];
+    for t in 0..mesh.triangle_count() {
+        if angles_deg(mesh.triangle_corners(t))
+            .iter()
+            .any(|&a| a < min_angle_deg)
+        {
+            for v in mesh.triangles()[t] {
+                bad[v as usize] = true;
+            }
+        }
+    }
+    for (v, p) in moved.iter_mut().enumerate() {
+        let ring = adjacency.vertex_neighbors(v);
+        if bad[v] && !ring.is_empty() {
+            *p = ring.iter().map(|&u| positions[u as usize]).sum::<DVec3>() / ring.len() as f64;
+        }
+    }
+    moved
 }
 
 /// One CVT optimisation from `seeds`, the ball-property repair and the dual, adding their
