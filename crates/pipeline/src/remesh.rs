@@ -189,14 +189,13 @@ fn remesh_on<const D: usize>(
         prepare,
         ..RemeshTimings::default()
     };
-    let (mut mesh, conformation, cvt) = optimise_and_dualise(
+    let (mut mesh, mut conformation, cvt) = optimise_and_dualise(
         domain,
         seeds,
         &config.cvt,
         &config.conformation,
         &mut timings,
     )?;
-    let mut conformation = conformation;
     let mut guard_rounds = Vec::new();
     if let Some(guard) = &config.quality_guard {
         let resumed = CvtConfig {
@@ -205,25 +204,23 @@ fn remesh_on<const D: usize>(
             evaluate_final: false,
             ..config.cvt.clone()
         };
-        // Each round resumes from the previous round's seeds; the dual with the largest
-        // smallest angle is kept.
+        // Each round resumes from the previous round's dual; the dual with the largest
+        // smallest angle is kept (`latest` holds the previous one when it was not).
         let mut best_angle = QualityReport::of(&mesh).min_angle_deg;
-        let mut resume_from = relax_small_angles(&mesh, guard.min_angle_deg);
+        let mut latest: Option<TriMesh> = None;
         while best_angle < guard.min_angle_deg && guard_rounds.len() < guard.max_rounds {
             guard_rounds.push(best_angle);
-            let (m, c, _) = optimise_and_dualise(
-                domain,
-                &resume_from,
-                &resumed,
-                &config.conformation,
-                &mut timings,
-            )?;
+            let from = relax_small_angles(latest.as_ref().unwrap_or(&mesh), guard.min_angle_deg);
+            let (m, c, _) =
+                optimise_and_dualise(domain, &from, &resumed, &config.conformation, &mut timings)?;
             let angle = QualityReport::of(&m).min_angle_deg;
-            resume_from = relax_small_angles(&m, guard.min_angle_deg);
             if angle > best_angle {
                 best_angle = angle;
                 mesh = m;
                 conformation = c;
+                latest = None;
+            } else {
+                latest = Some(m);
             }
         }
     }
