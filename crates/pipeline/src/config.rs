@@ -61,7 +61,7 @@ pub struct RemeshingConfig {
     /// CVT iterations, isotropic or anisotropic, repair budget. The default is lighter than
     /// a remeshing from scratch (2 Lloyd and 8 L-BFGS iterations), since the seeds start
     /// from the previous, already optimised, surface, with the default [`QualityGuard`]
-    /// (up to two more such rounds when the dual has an angle below 30°).
+    /// (up to four more such rounds when the dual has an angle below 30°).
     pub remesh: RemeshConfig,
     /// Local volume optimisation (default on, with the defaults of [`VolumeConfig`] except
     /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it.

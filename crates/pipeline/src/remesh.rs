@@ -10,7 +10,7 @@ use glam::DVec3;
 use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Dimension, optimise_on};
 use meniscus_mesh::Adjacency;
 use meniscus_mesh::TriMesh;
-use meniscus_mesh::quality::{QualityReport, angles_deg};
+use meniscus_mesh::quality::angles_deg;
 use meniscus_rvd::{Point, RvdConfig, RvdError};
 use meniscus_topology::{ConformationConfig, DualError, FixReport, conform, dual_surface};
 use serde::{Deserialize, Serialize};
@@ -31,10 +31,10 @@ pub struct RemeshConfig {
 /// Further CVT rounds for a remeshing whose dual has a triangle with a small angle: the
 /// optimisation is resumed from the dual's vertices (repair seeds included; those of the
 /// small-angle triangles first moved to the mean of their neighbours), then repaired and
-/// dualised again, until the smallest angle is reached or the rounds run out; the dual
-/// with the largest smallest angle is kept. A CVT that stopped short of convergence, where a density or a
-/// fresh sampling moved many seeds, is what leaves such triangles; most steps of a tracking
-/// run never need a round.
+/// dualised again, until the smallest angle is reached or the rounds run out; the dual with
+/// the largest smallest angle is kept. A CVT that stopped short of convergence, where a
+/// density or a fresh sampling moved many seeds, is what leaves such triangles; most steps
+/// of a tracking run never need a round.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QualityGuard {
@@ -77,7 +77,7 @@ pub struct RemeshTimings {
 pub struct RemeshReport {
     /// The CVT optimisation.
     pub cvt: CvtReport,
-    /// The ball-property repair (of the last round).
+    /// The ball-property repair of the dual kept (the first one, or the guard's best).
     pub conformation: FixReport,
     /// The smallest angle of the best dual so far before each round of the quality guard, in
     /// degrees (empty when no round ran).
@@ -206,14 +206,14 @@ fn remesh_on<const D: usize>(
         };
         // Each round resumes from the previous round's dual; the dual with the largest
         // smallest angle is kept (`latest` holds the previous one when it was not).
-        let mut best_angle = QualityReport::of(&mesh).min_angle_deg;
+        let mut best_angle = min_angle_deg(&mesh);
         let mut latest: Option<TriMesh> = None;
         while best_angle < guard.min_angle_deg && guard_rounds.len() < guard.max_rounds {
             guard_rounds.push(best_angle);
             let from = relax_small_angles(latest.as_ref().unwrap_or(&mesh), guard.min_angle_deg);
             let (m, c, _) =
                 optimise_and_dualise(domain, &from, &resumed, &config.conformation, &mut timings)?;
-            let angle = QualityReport::of(&m).min_angle_deg;
+            let angle = min_angle_deg(&m);
             if angle > best_angle {
                 best_angle = angle;
                 mesh = m;
@@ -242,10 +242,19 @@ fn remesh_on<const D: usize>(
     })
 }
 
+/// The smallest angle of any triangle of `mesh`, in degrees (the guard needs only this, not
+/// a whole quality report).
+fn min_angle_deg(mesh: &TriMesh) -> f64 {
+    (0..mesh.triangle_count())
+        .flat_map(|t| angles_deg(mesh.triangle_corners(t)))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// The vertices of `mesh`, those of every triangle with an angle below `min_angle_deg` moved
 /// to the mean of their neighbours: a CVT resumed from the mesh as it is can settle back into
 /// the same local minimum, and this nudges it out (the CVT puts the points back on the
-/// surface).
+/// surface). A mesh without edge adjacency (never a dual, which is manifold) is returned
+/// unchanged.
 fn relax_small_angles(mesh: &TriMesh, min_angle_deg: f64) -> Vec<DVec3> {
     let positions = mesh.positions();
     let mut moved = positions.to_vec();
@@ -315,4 +324,44 @@ fn optimise_and_dualise<const D: usize>(
         })?;
     timings.dual += t.elapsed().as_secs_f64();
     Ok((dual.into_mesh(), conformed.report, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use meniscus_mesh::generators::icosphere;
+
+    /// Pulling one vertex almost onto a neighbour makes small angles around it: exactly the
+    /// vertices of those triangles move, each to the mean of its neighbours.
+    #[test]
+    fn relaxation_moves_exactly_the_vertices_of_small_angle_triangles() {
+        let mut mesh = icosphere(DVec3::ZERO, 1.0, 4);
+        let adjacency = Adjacency::try_new(&mesh).expect("adjacency");
+        let neighbour = adjacency.vertex_neighbors(0)[0] as usize;
+        let pulled = mesh.positions()[0].lerp(mesh.positions()[neighbour], 0.9);
+        mesh.positions_mut()[0] = pulled;
+        let positions = mesh.positions().to_vec();
+        let mut bad = vec![false; positions.len()];
+        for t in 0..mesh.triangle_count() {
+            if angles_deg(mesh.triangle_corners(t))
+                .iter()
+                .any(|&a| a < 30.0)
+            {
+                mesh.triangles()[t]
+                    .iter()
+                    .for_each(|&v| bad[v as usize] = true);
+            }
+        }
+        assert!(bad[0] && bad.iter().filter(|&&b| !b).count() > positions.len() / 2);
+        let moved = relax_small_angles(&mesh, 30.0);
+        for v in 0..positions.len() {
+            let ring = adjacency.vertex_neighbors(v);
+            let mean =
+                ring.iter().map(|&u| positions[u as usize]).sum::<DVec3>() / ring.len() as f64;
+            let expected = if bad[v] { mean } else { positions[v] };
+            assert_eq!(moved[v], expected, "vertex {v}");
+        }
+        assert!(min_angle_deg(&mesh) < 30.0);
+        assert_eq!(relax_small_angles(&mesh, 0.0), positions);
+    }
 }
