@@ -41,7 +41,10 @@ enum Variant {
     AsWritten,
     /// Without local volume optimisation.
     NoVolumeOptimisation,
-    /// Anisotropic CVT (6-D, s = 0.04 × the bounding-box diagonal).
+    /// Anisotropic CVT (6-D, s = 0.04 × the bounding-box diagonal), without the quality
+    /// guard: its smallest-angle target is an isotropic one (anisotropic triangles are meant
+    /// to be long and thin along the low curvature), so it would spend all its rounds on every
+    /// step from the first strongly curved one.
     Anisotropic,
 }
 
@@ -317,7 +320,8 @@ fn apply_variant(scenario: &mut Scenario, variant: Variant) -> Result<(), String
         (Variant::AsWritten, _) => {}
         (Variant::NoVolumeOptimisation, Some(r)) => r.volume = None,
         (Variant::Anisotropic, Some(r)) => {
-            r.remesh.cvt.dimension = Dimension::Anisotropic { factor: 0.04 }
+            r.remesh.cvt.dimension = Dimension::Anisotropic { factor: 0.04 };
+            r.remesh.quality_guard = None;
         }
         (_, None) => return Err(format!("{}: the variant needs remeshing on", scenario.name)),
     }
