@@ -51,6 +51,8 @@ pub(crate) struct CellSide {
     /// Jacobian row (only for `S_new`, when asked): `(vertex k, ∂V_i/∂d_k)` sorted by vertex,
     /// where `d_k` moves vertex `k` along its direction `n_k`.
     pub jacobian: Vec<(u32, f64)>,
+    /// `σ_i = Σ_T σ_T |T ∩ Ω_i| / |T|` for per-triangle sources `σ_T` (0 without them).
+    pub source: f64,
 }
 
 /// How the Jacobian is formed: per-vertex directions of motion and per-triangle area vectors
@@ -90,12 +92,16 @@ struct CellSums {
     segments: Vec<Segment>,
     /// Jacobian terms `(vertex, value)`, unsorted, with repeats.
     jacobian: Vec<(u32, f64)>,
+    /// The cell's share of the per-triangle sources.
+    source: f64,
 }
 
 /// The traversal of one surface's pieces (the kernel sums per cell in a fixed order).
 struct CellIntegrator<'a> {
     origin: DVec3,
     jacobian: Option<&'a JacobianInput<'a>>,
+    /// Per-triangle sources, spread over the pieces by area.
+    sources: Option<&'a [f64]>,
 }
 
 impl PolygonIntegrator<3> for CellIntegrator<'_> {
@@ -119,6 +125,12 @@ impl PolygonIntegrator<3> for CellIntegrator<'_> {
             previous = q;
         }
         sums.six_cone += six_cone;
+        if let Some(sources) = self.sources {
+            let whole = piece.triangle_area();
+            if whole > 0.0 {
+                sums.source += sources[piece.triangle()] * (piece.area() / whole);
+            }
+        }
         if let Some(input) = self.jacobian {
             push_jacobian(piece, tri, input, &mut sums.jacobian);
         }
@@ -142,19 +154,26 @@ impl PolygonIntegrator<3> for CellIntegrator<'_> {
 
     fn merge(&self, total: &mut CellSums, part: &CellSums) {
         total.six_cone += part.six_cone;
+        total.source += part.source;
         total.segments.extend_from_slice(&part.segments);
         total.jacobian.extend_from_slice(&part.jacobian);
     }
 }
 
-/// The per-cell contributions of one surface, for every seed.
+/// The per-cell contributions of one surface, for every seed (`sources`: one per triangle of
+/// the surface, or none).
 pub(crate) fn gather(
     rvd: &RestrictedVoronoi<'_, 3>,
     seeds: &[DVec3],
     origin: DVec3,
     jacobian: Option<&JacobianInput<'_>>,
+    sources: Option<&[f64]>,
 ) -> Vec<CellSide> {
-    let sums = rvd.integrate(&CellIntegrator { origin, jacobian });
+    let sums = rvd.integrate(&CellIntegrator {
+        origin,
+        jacobian,
+        sources,
+    });
     sums.into_par_iter()
         .enumerate()
         .map(|(i, s)| finish_cell(i, s, seeds, jacobian.is_some()))
@@ -166,6 +185,7 @@ fn finish_cell(seed: usize, sums: CellSums, seeds: &[DVec3], jacobian: bool) -> 
         six_cone,
         mut segments,
         jacobian: mut row,
+        source,
     } = sums;
     let mut neighbours: Vec<u32> = segments.iter().map(|s| s.neighbour).collect();
     neighbours.sort_unstable();
@@ -201,6 +221,7 @@ fn finish_cell(seed: usize, sums: CellSums, seeds: &[DVec3], jacobian: bool) -> 
         pairs,
         neighbours,
         jacobian: row,
+        source,
     }
 }
 

@@ -55,7 +55,8 @@ pub enum VolumeError {
     },
     /// The origin of the cone volumes is not finite.
     NonFiniteOrigin,
-    /// A per-vertex array does not have one entry per vertex of `S_new`.
+    /// A per-vertex array does not have one entry per vertex of `S_new` (or the volume
+    /// sources one per triangle of `S_adv`).
     LengthMismatch {
         /// What the array holds.
         what: &'static str,
@@ -63,6 +64,11 @@ pub enum VolumeError {
         expected: usize,
         /// Entries given.
         found: usize,
+    },
+    /// The volume source of triangle `triangle` of `S_adv` is not finite.
+    NonFiniteSource {
+        /// Index of the triangle.
+        triangle: usize,
     },
     /// A configuration value is out of its documented range.
     BadConfig {
@@ -109,6 +115,12 @@ impl fmt::Display for VolumeError {
                 expected,
                 found,
             } => write!(f, "{what}: expected {expected} entries, found {found}"),
+            VolumeError::NonFiniteSource { triangle } => {
+                write!(
+                    f,
+                    "the volume source of triangle {triangle} of S_adv is not finite"
+                )
+            }
             VolumeError::BadConfig { field, expected } => {
                 write!(f, "configuration field `{field}` must be {expected}")
             }

@@ -73,6 +73,11 @@
 //! exact Jacobian `∂V_i/∂d_k = n_k · ∫_{S_new ∩ Ω_i} φ_k N dA` (module [`optimise`] has the
 //! details), with an optional global volume constraint. The cells stay those of the seeds.
 //!
+//! [`optimise_volume_with_sources`] aims each cell at a given volume instead of zero: the
+//! caller attaches a volume to each triangle of `S_adv` (the tracker: what the flow moved
+//! through it that advecting its corners missed), cell `i` gets the area-weighted share
+//! `σ_i` of the triangles its pieces cover, and the minimisation drives `V_i − σ_i` to zero.
+//!
 //! Results are the same bits for any number of threads: per-seed sums run in a fixed order
 //! and walls are added in seed-pair order.
 
@@ -89,5 +94,6 @@ pub use local::{
 };
 pub use optimise::{
     GlobalVolumeReport, StopReason, VolumeConfig, VolumeFigures, VolumeReport, optimise_volume,
+    optimise_volume_with_sources,
 };
 pub use walls::ClosingCounts;

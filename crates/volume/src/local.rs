@@ -122,7 +122,7 @@ pub fn local_volumes_about(
     if !origin.is_finite() {
         return Err(VolumeError::NonFiniteOrigin);
     }
-    let evaluator = Evaluator::new(s_adv, seeds, origin)?;
+    let evaluator = Evaluator::new(s_adv, seeds, origin, None)?;
     Ok(evaluator.evaluate(s_new, None)?.volumes)
 }
 
@@ -137,7 +137,7 @@ pub fn local_volumes_with_jacobian(
 ) -> Result<(LocalVolumes, VolumeJacobian), VolumeError> {
     check_inputs(s_new, s_adv, seeds)?;
     check_directions(s_new, directions)?;
-    let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv))?;
+    let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv), None)?;
     let evaluation = evaluator.evaluate(s_new, Some(directions))?;
     let jacobian = evaluation
         .jacobian
@@ -209,7 +209,8 @@ pub(crate) fn check_mesh(mesh: &TriMesh, surface: SurfaceRole) -> Result<(), Vol
     Ok(())
 }
 
-/// One evaluation of the local volumes of some `S_new`.
+/// One evaluation of the local volumes of some `S_new` (less the cells' sources when the
+/// evaluator has them).
 pub(crate) struct Evaluation {
     pub volumes: LocalVolumes,
     pub jacobian: Option<VolumeJacobian>,
@@ -223,11 +224,20 @@ pub(crate) struct Evaluator<'a> {
     adv: Vec<CellSide>,
     adv_mesh: &'a TriMesh,
     volume_adv: f64,
+    /// Whether the evaluations subtract the cells' sources (`CellSide::source` of `adv`).
+    with_sources: bool,
 }
 
 impl<'a> Evaluator<'a> {
-    /// Computes the diagram of the seeds on `s_adv` once (inputs already checked).
-    pub fn new(s_adv: &'a TriMesh, seeds: &[DVec3], origin: DVec3) -> Result<Self, VolumeError> {
+    /// Computes the diagram of the seeds on `s_adv` once (inputs already checked), with the
+    /// cells' shares of `sources` (one per triangle of `s_adv`, checked) when given: every
+    /// evaluation then gives `V_i − σ_i`.
+    pub fn new(
+        s_adv: &'a TriMesh,
+        seeds: &[DVec3],
+        origin: DVec3,
+        sources: Option<&[f64]>,
+    ) -> Result<Self, VolumeError> {
         let seed_points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
         let adv = surface_cells(
             s_adv,
@@ -236,6 +246,7 @@ impl<'a> Evaluator<'a> {
             &seed_points,
             origin,
             None,
+            sources,
         )?;
         Ok(Self {
             seeds: seeds.to_vec(),
@@ -244,6 +255,7 @@ impl<'a> Evaluator<'a> {
             adv,
             adv_mesh: s_adv,
             volume_adv: s_adv.signed_volume(),
+            with_sources: sources.is_some(),
         })
     }
 
@@ -282,6 +294,7 @@ impl<'a> Evaluator<'a> {
             &self.seed_points,
             self.origin,
             jacobian_input.as_ref(),
+            None,
         )?;
         let n = self.seeds.len();
         let input = WallInput {
@@ -335,6 +348,11 @@ impl<'a> Evaluator<'a> {
                     inexact[a] = true;
                     inexact[b] = true;
                 }
+            }
+        }
+        if self.with_sources {
+            for (v, cell) in volumes.iter_mut().zip(&self.adv) {
+                *v -= cell.source;
             }
         }
         let jacobian = jacobian_input.map(|_| VolumeJacobian {
@@ -409,6 +427,7 @@ fn surface_cells(
     seed_points: &[[f64; 3]],
     origin: DVec3,
     jacobian: Option<&JacobianInput<'_>>,
+    sources: Option<&[f64]>,
 ) -> Result<Vec<CellSide>, VolumeError> {
     let rvd_error = |source| VolumeError::Rvd {
         surface: role,
@@ -417,5 +436,5 @@ fn surface_cells(
     let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
     let rvd =
         RestrictedVoronoi::new(&surface, seed_points, &RvdConfig::default()).map_err(rvd_error)?;
-    Ok(gather(&rvd, seeds, origin, jacobian))
+    Ok(gather(&rvd, seeds, origin, jacobian, sources))
 }

@@ -251,12 +251,50 @@ pub fn optimise_volume(
     seeds: &[DVec3],
     config: &VolumeConfig,
 ) -> Result<(TriMesh, VolumeReport), VolumeError> {
+    optimise(s_new, s_adv, seeds, None, config)
+}
+
+/// [`optimise_volume`] towards local volumes given by sources: `sources[T]` is a volume
+/// attached to triangle `T` of `s_adv` (for instance what the flow moved through it that the
+/// advected vertices missed), and cell `i` receives `σ_i = Σ_T σ_T |T ∩ Ω_i| / |T|`. The
+/// minimisation then drives `V_i − σ_i` to zero instead of `V_i`, and the figures of the
+/// report ([`VolumeFigures`] before and after) are those of `V_i − σ_i`.
+///
+/// Fails like [`optimise_volume`], and when `sources` does not have one finite entry per
+/// triangle of `s_adv`, naming the triangle.
+pub fn optimise_volume_with_sources(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+    sources: &[f64],
+    config: &VolumeConfig,
+) -> Result<(TriMesh, VolumeReport), VolumeError> {
+    if sources.len() != s_adv.triangle_count() {
+        return Err(VolumeError::LengthMismatch {
+            what: "volume sources (one per triangle of S_adv)",
+            expected: s_adv.triangle_count(),
+            found: sources.len(),
+        });
+    }
+    if let Some(triangle) = sources.iter().position(|s| !s.is_finite()) {
+        return Err(VolumeError::NonFiniteSource { triangle });
+    }
+    optimise(s_new, s_adv, seeds, Some(sources), config)
+}
+
+fn optimise(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+    sources: Option<&[f64]>,
+    config: &VolumeConfig,
+) -> Result<(TriMesh, VolumeReport), VolumeError> {
     let start = Instant::now();
     config.validate()?;
     check_inputs(s_new, s_adv, seeds)?;
     let normals = s_new.vertex_normals();
     let geometry = Geometry::of(s_new, &normals);
-    let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv))?;
+    let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv), sources)?;
     let seconds_advected = start.elapsed().as_secs_f64();
     let mu = config.smoothing;
     let n = s_new.vertex_count();

@@ -8,7 +8,10 @@ use common::*;
 use glam::DVec3;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{QualityReport, TriMesh};
-use meniscus_volume::{StopReason, VolumeConfig, VolumeError, local_volumes, optimise_volume};
+use meniscus_volume::{
+    StopReason, VolumeConfig, VolumeError, local_volumes, optimise_volume,
+    optimise_volume_with_sources,
+};
 
 struct Case {
     name: &'static str,
@@ -359,4 +362,75 @@ fn report_serialises() {
         json["stop"],
         serde_json::json!(format!("{:?}", report.stop))
     );
+}
+
+/// Sources change what the cells aim at and nothing else: zero sources give the plain
+/// result bit for bit; a source of `c` per unit area of `S_adv` makes the new surface enclose
+/// about `c · A` more than `S_adv`, with the figures reported against the sources; sources of
+/// the wrong length or not finite are refused, naming the triangle.
+#[test]
+fn sources_set_the_local_volumes_aimed_at() {
+    let s_adv = sphere(1.0, 16);
+    let s_new = sphere(1.0, 4);
+    let seeds = s_new.positions().to_vec();
+    let config = VolumeConfig::default();
+    let plain = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
+    let zero = vec![0.0; s_adv.triangle_count()];
+    let zeroed = optimise_volume_with_sources(&s_new, &s_adv, &seeds, &zero, &config).unwrap();
+    assert_eq!(plain.0.positions(), zeroed.0.positions());
+    assert_eq!(plain.1.after, zeroed.1.after);
+
+    let c = 2e-4;
+    let sources: Vec<f64> = (0..s_adv.triangle_count())
+        .map(|t| {
+            let [a, b, d] = s_adv.triangle_corners(t);
+            c * 0.5 * (b - a).cross(d - a).length()
+        })
+        .collect();
+    let total: f64 = sources.iter().sum();
+    let (mesh, report) =
+        optimise_volume_with_sources(&s_new, &s_adv, &seeds, &sources, &config).unwrap();
+    // Before any motion the residuals are the plain local volumes less the sources.
+    let before = local_volumes(&s_new, &s_adv, &seeds).unwrap();
+    assert!(
+        (report.before.sum - (before.sum() - total)).abs() <= 1e-9 * total,
+        "{} against {}",
+        report.before.sum,
+        before.sum() - total
+    );
+    // After, the residuals are small and the surface encloses the sources' total more.
+    assert!(report.after.rms <= 1e-2 * report.before.rms, "{report:?}");
+    let gained = mesh.signed_volume() - s_adv.signed_volume();
+    assert!(
+        (gained - total).abs() <= 1e-3 * total,
+        "gained {gained:e}, sources {total:e}"
+    );
+    // Cell by cell: each local volume is its share of the sources, c times the area of the
+    // cell on S_adv (the masses of the kernel's CVT pass).
+    let after = local_volumes(&mesh, &s_adv, &seeds).unwrap();
+    let surface = meniscus_rvd::Surface::from_mesh(&s_adv).unwrap();
+    let points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
+    let cells = meniscus_rvd::RestrictedVoronoi::new(&surface, &points, &Default::default())
+        .unwrap()
+        .cvt();
+    let mean = total / seeds.len() as f64;
+    for (i, v) in after.volumes.iter().enumerate() {
+        let share = c * cells.cells[i].mass;
+        assert!(
+            (v - share).abs() <= 0.02 * mean,
+            "cell {i}: V_i {v:e} against c A_i {share:e}"
+        );
+    }
+
+    let short = vec![0.0; s_adv.triangle_count() - 1];
+    assert!(matches!(
+        optimise_volume_with_sources(&s_new, &s_adv, &seeds, &short, &config),
+        Err(VolumeError::LengthMismatch { found, .. }) if found == short.len()
+    ));
+    let mut bad = zero.clone();
+    bad[17] = f64::NAN;
+    assert!(matches!(
+        optimise_volume_with_sources(&s_new, &s_adv, &seeds, &bad, &config),
+        Err(VolumeError::NonFiniteSource { triangle: 17 })
+    ));
 }
