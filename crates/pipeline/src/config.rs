@@ -67,7 +67,7 @@ pub struct RemeshingConfig {
     /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it.
     pub volume: Option<VolumeConfig>,
     /// The volume the optimisation brings the new surface to (default
-    /// [`VolumeTarget::Flux`] with Simpson's rule). Ignored when `volume` is `None`.
+    /// [`VolumeTarget::LocalFlux`] with Simpson's rule). Ignored when `volume` is `None`.
     pub volume_target: VolumeTarget,
     /// When to check the new surface's invariants (closed, oriented, manifold) beyond what
     /// the dual construction guarantees by itself (default: in debug builds).
@@ -102,10 +102,11 @@ impl Default for RemeshingConfig {
 
 /// What enclosed volume the volume stage of a step aims at.
 ///
-/// The local minimisation always drives each cell's volume between the new surface and the
-/// advected one `S_adv` to zero; this chooses what the total must then be, met by a uniform
+/// The local minimisation drives each cell's volume between the new surface and the advected
+/// one `S_adv` to zero (to the cell's share of the advection defects under
+/// [`VolumeTarget::LocalFlux`]); this chooses what the total must then be, met by a uniform
 /// offset along the normals ([`VolumeConfig::target_volume`], which the tracker sets each step
-/// under [`VolumeTarget::Flux`] and which must then be left unset).
+/// under the flux targets and which must then be left unset).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum VolumeTarget {
     /// The volume of `S_adv` (no global offset, or the fixed
@@ -123,11 +124,25 @@ pub enum VolumeTarget {
         /// The time-integration rule (default Simpson).
         time_rule: TimeRule,
     },
+    /// [`VolumeTarget::Flux`], with the vertex-advection error also put back where it arose
+    /// (the default): each triangle of `S_adv` carries its defect (the flux through it over
+    /// the step less the volume its flat triangle swept,
+    /// [`crate::flux::triangle_volume_defects`]), each cell aims at its share of the defects
+    /// instead of zero, and the uniform offset corrects only what is left. The defects form a
+    /// smooth field of both signs, tens of times larger than their sum; under
+    /// [`VolumeTarget::Flux`] only that sum is restored, spread evenly by the offset, and the
+    /// rest shows after a few hundred steps as smooth bumps (Enright: 0.77 % of the radius at
+    /// t = 3 against 0.32 % with this target). One more flux quadrature per triangle at each
+    /// of the rule's instants.
+    LocalFlux {
+        /// The time-integration rule (default Simpson).
+        time_rule: TimeRule,
+    },
 }
 
 impl Default for VolumeTarget {
     fn default() -> Self {
-        VolumeTarget::Flux {
+        VolumeTarget::LocalFlux {
             time_rule: TimeRule::default(),
         }
     }

@@ -129,27 +129,134 @@ pub fn surface_flux(
         .map(|(chunk, tris)| {
             let mut sum = 0.0;
             for (i, tri) in tris.iter().enumerate() {
-                let [a, b, c] = tri.map(|k| positions[k as usize]);
-                // n dA integrated over the triangle: half the cross product.
-                let area_normal = 0.5 * (b - a).cross(c - a);
-                let mut flux = 0.0;
-                for &([la, lb, lc], w) in &rule {
-                    let x = la * a + lb * b + lc * c;
-                    let u = field.velocity(x, t);
-                    if !u.is_finite() {
-                        return Err(FluxError::NonFiniteVelocity {
-                            triangle: chunk * CHUNK + i,
-                            point: x,
-                        });
-                    }
-                    flux += w * u.dot(area_normal);
-                }
-                sum += flux;
+                sum += triangle_flux(&rule, tri.map(|k| positions[k as usize]), field, t).map_err(
+                    |point| FluxError::NonFiniteVelocity {
+                        triangle: chunk * CHUNK + i,
+                        point,
+                    },
+                )?;
             }
             Ok(sum)
         })
         .collect();
     partial.into_iter().sum()
+}
+
+/// `∫_T u(x, t) · n dA` over one flat triangle by `rule`; the quadrature point where the
+/// field is not finite on failure.
+fn triangle_flux(
+    rule: &[([f64; 3], f64); 7],
+    [a, b, c]: [DVec3; 3],
+    field: &dyn VelocityField,
+    t: f64,
+) -> Result<f64, DVec3> {
+    // n dA integrated over the triangle: half the cross product.
+    let area_normal = 0.5 * (b - a).cross(c - a);
+    let mut flux = 0.0;
+    for &([la, lb, lc], w) in rule {
+        let x = la * a + lb * b + lc * c;
+        let u = field.velocity(x, t);
+        if !u.is_finite() {
+            return Err(x);
+        }
+        flux += w * u.dot(area_normal);
+    }
+    Ok(flux)
+}
+
+/// Per triangle, the volume the flow moves through it over the step that advecting its
+/// corners misses: its flux integrated over the step by `rule` (on the triangle's flat
+/// images in `start`, `mid` and `end`, as [`step_volume_change`] does for the whole surface)
+/// less the volume the flat triangle sweeps when its corners move along the paths the rule
+/// sees: the parabola through their positions in `start`, `mid` and `end` under Simpson's
+/// rule, the straight line from `start` to `end` under the trapezoid rule. Both terms then
+/// use the same triangles, so what they share with the neighbouring triangles (the volume
+/// between the corners' paths and their true curved ones) cancels, and what is left is the
+/// flow bending the triangle between its corners.
+///
+/// The swept volume is `∫₀¹ v̄(s) · A(s) ds`: a point of a flat triangle whose corners move
+/// moves with the barycentric blend of their velocities, so the flux of that motion through
+/// the triangle is the mean corner velocity `v̄(s)` against the triangle's area vector
+/// `A(s)`; on parabolic paths the integrand is a polynomial of degree 5, integrated exactly by
+/// the three-point Gauss–Legendre rule. The swept volumes of a closed surface add up to
+/// `V(end) − V(start)` (the rate of change of a polyhedron's volume is the flux of its points'
+/// velocity), so the defects add up to the flux's volume change less that: what the global
+/// target restores, here attributed to the triangles where it arose. `start`, `mid` and `end`
+/// share their triangles.
+///
+/// Fails on the first triangle (in order) where the field is not finite.
+pub fn triangle_volume_defects(
+    field: &dyn VelocityField,
+    start: &TriMesh,
+    mid: Option<&TriMesh>,
+    end: &TriMesh,
+    t: f64,
+    dt: f64,
+    rule: TimeRule,
+) -> Result<Vec<f64>, FluxError> {
+    let quadrature = radon_rule();
+    let (p0, p1) = (start.positions(), end.positions());
+    let pm = match (rule, mid) {
+        (TimeRule::Simpson, Some(m)) => Some(m.positions()),
+        _ => None,
+    };
+    let corners = |p: &[DVec3], tri: &[u32; 3]| tri.map(|k| p[k as usize]);
+    let area = |[a, b, c]: [DVec3; 3]| 0.5 * (b - a).cross(c - a);
+    // Gauss–Legendre on [0, 1]: exact to degree 5.
+    let g = 0.5 * (0.6f64).sqrt();
+    let gauss = [
+        (0.5 - g, 5.0 / 18.0),
+        (0.5, 8.0 / 18.0),
+        (0.5 + g, 5.0 / 18.0),
+    ];
+    let per_chunk: Vec<Result<Vec<f64>, FluxError>> = start
+        .triangles()
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(chunk, tris)| {
+            let mut out = Vec::with_capacity(tris.len());
+            for (i, tri) in tris.iter().enumerate() {
+                let triangle = chunk * CHUNK + i;
+                let fail = |point| FluxError::NonFiniteVelocity { triangle, point };
+                let (c0, c1) = (corners(p0, tri), corners(p1, tri));
+                let f0 = triangle_flux(&quadrature, c0, field, t).map_err(fail)?;
+                let f1 = triangle_flux(&quadrature, c1, field, t + dt).map_err(fail)?;
+                // Corner paths x(s) = x0 + s b + s² c over the step (s from 0 to 1).
+                let (through, b, c) = match pm {
+                    Some(pm) => {
+                        let cm = corners(pm, tri);
+                        let fm =
+                            triangle_flux(&quadrature, cm, field, t + 0.5 * dt).map_err(fail)?;
+                        (
+                            dt / 6.0 * (f0 + 4.0 * fm + f1),
+                            [0, 1, 2].map(|k| -3.0 * c0[k] + 4.0 * cm[k] - c1[k]),
+                            [0, 1, 2].map(|k| 2.0 * c0[k] - 4.0 * cm[k] + 2.0 * c1[k]),
+                        )
+                    }
+                    None => (
+                        0.5 * dt * (f0 + f1),
+                        [0, 1, 2].map(|k| c1[k] - c0[k]),
+                        [DVec3::ZERO; 3],
+                    ),
+                };
+                let swept: f64 = gauss
+                    .iter()
+                    .map(|&(s, w)| {
+                        let x = [0, 1, 2].map(|k| c0[k] + s * b[k] + s * s * c[k]);
+                        let v = [0, 1, 2].map(|k| b[k] + 2.0 * s * c[k]);
+                        w * ((v[0] + v[1] + v[2]) / 3.0).dot(area(x))
+                    })
+                    .sum();
+                out.push(through - swept);
+            }
+            Ok(out)
+        })
+        .collect();
+    let mut defects = Vec::with_capacity(start.triangle_count());
+    for part in per_chunk {
+        defects.extend(part?);
+    }
+    Ok(defects)
 }
 
 /// The volume change over the step from `t` to `t + dt` by `rule`: `start` is the surface at

@@ -18,7 +18,9 @@ pub mod sampling;
 mod tracker;
 
 pub use config::{InvariantChecks, RemeshingConfig, TrackerConfig, VolumeTarget};
-pub use flux::{FluxError, FluxReport, TimeRule, step_volume_change, surface_flux};
+pub use flux::{
+    FluxError, FluxReport, TimeRule, step_volume_change, surface_flux, triangle_volume_defects,
+};
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;
 pub use remesh::{QualityGuard, RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};

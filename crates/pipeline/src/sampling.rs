@@ -63,7 +63,9 @@ pub struct CurvatureSizing {
     /// The angle, in radians, the normal may turn along one edge (default 0.35, about 20°;
     /// a half circle then gets about nine edges).
     pub angle_per_edge: f64,
-    /// The shortest target length, as a factor of the reference length (default 0.3).
+    /// The shortest target length, as a factor of the reference length (default 0.2: at 0.3
+    /// the tips of the Enright sheet stay under-resolved, and what the remeshing loses there
+    /// comes back at t = 3 as a bump of 0.8 % of the radius).
     pub min_factor: f64,
     /// How fast the target length may grow with distance (dimensionless, default 0.15): `h`
     /// is at most `h(u) + gradation × |x − u|` for every vertex `u`, along edges.
@@ -74,7 +76,7 @@ impl Default for CurvatureSizing {
     fn default() -> Self {
         Self {
             angle_per_edge: 0.35,
-            min_factor: 0.3,
+            min_factor: 0.2,
             gradation: 0.15,
         }
     }

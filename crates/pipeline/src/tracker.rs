@@ -10,9 +10,9 @@ use meniscus_cvt::Density;
 use meniscus_fields::{AdvectionError, VelocityField, advect};
 use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
-use meniscus_volume::{VolumeError, optimise_volume};
+use meniscus_volume::{VolumeError, optimise_volume, optimise_volume_with_sources};
 
-use crate::flux::{FluxError, TimeRule, step_volume_change};
+use crate::flux::{FluxError, TimeRule, step_volume_change, triangle_volume_defects};
 use crate::remesh::{RemeshError, remesh};
 use crate::report::StageVolumes;
 use crate::sampling::{SamplingError, adaptive_samples};
@@ -201,11 +201,13 @@ impl FrontTracker {
                     expected: "Uniform (each step's density comes from remeshing.sizing)",
                 });
             }
-            if matches!(remeshing.volume_target, VolumeTarget::Flux { .. })
-                && remeshing
-                    .volume
-                    .as_ref()
-                    .is_some_and(|v| v.target_volume.is_some())
+            if matches!(
+                remeshing.volume_target,
+                VolumeTarget::Flux { .. } | VolumeTarget::LocalFlux { .. }
+            ) && remeshing
+                .volume
+                .as_ref()
+                .is_some_and(|v| v.target_volume.is_some())
             {
                 return Err(TrackerError::InvalidConfig {
                     field: "remeshing.volume.target_volume",
@@ -273,10 +275,10 @@ impl FrontTracker {
         let volume_advected = advected.signed_volume();
 
         let started = Instant::now();
-        let flux = match &self.config.remeshing {
+        let (flux, defects) = match &self.config.remeshing {
             Some(config) if config.volume.is_some() => match config.volume_target {
-                VolumeTarget::Advected => None,
-                VolumeTarget::Flux { time_rule } => {
+                VolumeTarget::Advected => (None, None),
+                VolumeTarget::Flux { time_rule } | VolumeTarget::LocalFlux { time_rule } => {
                     let mid = match time_rule {
                         TimeRule::Trapezoid => None,
                         TimeRule::Simpson => Some(TriMesh::new_unchecked(
@@ -284,6 +286,7 @@ impl FrontTracker {
                             self.surface.triangles().to_vec(),
                         )),
                     };
+                    let flux_error = |error| TrackerError::Flux { step, error };
                     let flux = step_volume_change(
                         field,
                         &self.surface,
@@ -293,11 +296,26 @@ impl FrontTracker {
                         dt,
                         time_rule,
                     )
-                    .map_err(|error| TrackerError::Flux { step, error })?;
-                    Some(flux)
+                    .map_err(flux_error)?;
+                    let defects = match config.volume_target {
+                        VolumeTarget::LocalFlux { .. } => Some(
+                            triangle_volume_defects(
+                                field,
+                                &self.surface,
+                                mid.as_ref(),
+                                &advected,
+                                t,
+                                dt,
+                                time_rule,
+                            )
+                            .map_err(flux_error)?,
+                        ),
+                        _ => None,
+                    };
+                    (Some(flux), defects)
                 }
             },
-            _ => None,
+            _ => (None, None),
         };
         timings.flux = started.elapsed().as_secs_f64();
         let flux_target = flux.as_ref().map(|f| volume_before + f.change);
@@ -357,12 +375,21 @@ impl FrontTracker {
                             volume_config.target_volume = flux_target;
                         }
                         target = volume_config.target_volume;
-                        let (optimised, report) = optimise_volume(
-                            &remeshed.mesh,
-                            &advected,
-                            &remeshed.seeds,
-                            &volume_config,
-                        )
+                        let (optimised, report) = match &defects {
+                            None => optimise_volume(
+                                &remeshed.mesh,
+                                &advected,
+                                &remeshed.seeds,
+                                &volume_config,
+                            ),
+                            Some(defects) => optimise_volume_with_sources(
+                                &remeshed.mesh,
+                                &advected,
+                                &remeshed.seeds,
+                                defects,
+                                &volume_config,
+                            ),
+                        }
                         .map_err(|error| TrackerError::Volume { step, error })?;
                         timings.volume = started.elapsed().as_secs_f64();
                         volume_report = Some(report);

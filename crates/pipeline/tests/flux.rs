@@ -11,7 +11,7 @@ use meniscus_mesh::TriMesh;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_pipeline::{
     FluxError, FrontTracker, TimeRule, TrackerConfig, TrackerError, VolumeTarget,
-    step_volume_change, surface_flux,
+    step_volume_change, surface_flux, triangle_volume_defects,
 };
 use meniscus_volume::VolumeConfig;
 
@@ -221,7 +221,7 @@ fn track(
         let report = tracker.step(field, f64::from(k) * dt, dt).expect("step");
         let v = &report.volumes;
         match target {
-            VolumeTarget::Flux { .. } => {
+            VolumeTarget::Flux { .. } | VolumeTarget::LocalFlux { .. } => {
                 let flux = v.flux.as_ref().expect("flux reported");
                 assert_eq!(v.target, Some(v.before + flux.change));
                 assert!(relative_gap(v.after, v.before + flux.change) < 1e-12);
@@ -338,5 +338,148 @@ fn volume_target_reads_from_ron() {
     assert_eq!(
         config.remeshing.expect("remeshing").volume_target,
         VolumeTarget::Advected
+    );
+}
+
+/// The surface at `t` and advected by `dt/2` and `dt` with RK4 (the midpoint for Simpson).
+fn advected_states(
+    mesh: &TriMesh,
+    field: &dyn VelocityField,
+    t: f64,
+    dt: f64,
+) -> (TriMesh, TriMesh) {
+    let moved = |h: f64| {
+        let mut p = mesh.positions().to_vec();
+        meniscus_fields::advect(&mut p, field, meniscus_fields::Integrator::Rk4, t, h)
+            .expect("advect");
+        TriMesh::new_unchecked(p, mesh.triangles().to_vec())
+    };
+    (moved(0.5 * dt), moved(dt))
+}
+
+/// A translation moves every flat triangle rigidly along the straight lines its corners
+/// follow, so nothing is missed: every defect is zero, to the rounding of `|u| dt A`.
+#[test]
+fn triangle_defects_of_a_translation_vanish() {
+    let field = UniformTranslationField::try_new(UniformTranslationConfig {
+        velocity: DVec3::new(0.4, -1.3, 0.9),
+    })
+    .expect("field");
+    let dt = 0.05;
+    for mesh in [sphere(), small_torus()] {
+        let (mid, end) = advected_states(&mesh, &field, 0.0, dt);
+        for rule in [TimeRule::Simpson, TimeRule::Trapezoid] {
+            let defects = triangle_volume_defects(&field, &mesh, Some(&mid), &end, 0.0, dt, rule)
+                .expect("defects");
+            assert_eq!(defects.len(), mesh.triangle_count());
+            let scale = 1.7 * dt * mesh.area() / mesh.triangle_count() as f64;
+            for (t, d) in defects.iter().enumerate() {
+                assert!(d.abs() < 1e-12 * scale, "{rule:?} triangle {t}: {d:e}");
+            }
+        }
+    }
+}
+
+/// Per unit area, the mean magnitude of `values` (one per triangle) and the mean jump
+/// across an edge.
+fn density_and_jump(mesh: &TriMesh, values: &[f64]) -> (f64, f64) {
+    let density: Vec<f64> = (0..mesh.triangle_count())
+        .map(|t| {
+            let [a, b, c] = mesh.triangle_corners(t);
+            values[t] / (0.5 * (b - a).cross(c - a).length())
+        })
+        .collect();
+    let mut sides: Vec<([u32; 2], usize)> = Vec::new();
+    for (t, tri) in mesh.triangles().iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            sides.push(([a.min(b), a.max(b)], t));
+        }
+    }
+    sides.sort_unstable();
+    let jumps: Vec<f64> = sides
+        .windows(2)
+        .filter(|w| w[0].0 == w[1].0)
+        .map(|w| (density[w[0].1] - density[w[1].1]).abs())
+        .collect();
+    let mean = density.iter().map(|d| d.abs()).sum::<f64>() / density.len() as f64;
+    (mean, jumps.iter().sum::<f64>() / jumps.len() as f64)
+}
+
+/// The defects add up to the flux's volume change less the change of the polyhedral volume
+/// (the swept volumes tile the region between the two polyhedra), and on Enright's field
+/// they are a smooth field, far from zero (the flow bends the triangles between their
+/// corners), of which the sum is a small remainder.
+#[test]
+fn triangle_defects_add_up_to_what_the_flux_target_restores() {
+    let field = EnrightField::try_new(EnrightConfig::default()).expect("field");
+    let mesh = icosphere(DVec3::splat(0.35), 0.15, 16);
+    let (t, dt) = (0.4, 0.02);
+    let (mid, end) = advected_states(&mesh, &field, t, dt);
+    for rule in [TimeRule::Simpson, TimeRule::Trapezoid] {
+        let defects =
+            triangle_volume_defects(&field, &mesh, Some(&mid), &end, t, dt, rule).expect("defects");
+        let flux = step_volume_change(&field, &mesh, Some(&mid), &end, t, dt, rule)
+            .expect("flux")
+            .change;
+        let polyhedral = end.signed_volume() - mesh.signed_volume();
+        let sum: f64 = defects.iter().sum();
+        let largest = defects.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        let magnitude: f64 = defects.iter().map(|d| d.abs()).sum();
+        // (Rounding: that of the two mesh volumes, each a sum of cones about the origin.)
+        assert!(
+            (sum - (flux - polyhedral)).abs() < 1e-12 * mesh.signed_volume(),
+            "{rule:?}: {sum:e} against {:e}",
+            flux - polyhedral
+        );
+        // Measured: the sum is 1/40 of the magnitudes under Simpson, 1/90 under the trapezoid.
+        assert!(largest > 0.0 && sum.abs() < 0.1 * magnitude, "{rule:?}");
+        // A smooth field: per unit area, neighbours differ by a small part of its size (the
+        // trapezoid rule's straight paths leave more of the corners' curved motion in it).
+        // Measured: 6 % under Simpson, 9 % under the trapezoid rule.
+        let (mean, jump) = density_and_jump(&mesh, &defects);
+        let smooth = match rule {
+            TimeRule::Simpson => 0.1,
+            TimeRule::Trapezoid => 0.15,
+        };
+        assert!(
+            jump < smooth * mean,
+            "{rule:?}: jump {jump:e}, mean {mean:e}"
+        );
+    }
+}
+
+/// Under the local flux target the volume stage aims each cell at its share of the defects:
+/// the volume after the step is the flux target as under [`VolumeTarget::Flux`], and the
+/// uniform offset that meets it is smaller (the defects were put back where they arose).
+#[test]
+fn local_flux_target_keeps_the_volume_with_a_smaller_global_offset() {
+    let field = EnrightField::try_new(EnrightConfig::default()).expect("field");
+    let offsets = |target| {
+        let (tracker, reports) = track(&field, target, 2, 0.02);
+        let drift = (tracker.surface().signed_volume() - tracker.initial_volume()).abs()
+            / tracker.initial_volume();
+        let offset: f64 = reports
+            .iter()
+            .map(|r| {
+                let v = r.volume_optimisation.as_ref().expect("volume stage");
+                v.global.as_ref().expect("global step").offset.abs()
+            })
+            .sum();
+        (drift, offset)
+    };
+    let (flux_drift, flux_offset) = offsets(VolumeTarget::Flux {
+        time_rule: TimeRule::Simpson,
+    });
+    let (local_drift, local_offset) = offsets(VolumeTarget::LocalFlux {
+        time_rule: TimeRule::Simpson,
+    });
+    assert!(
+        flux_drift < 1e-9 && local_drift < 1e-9,
+        "{flux_drift:e} {local_drift:e}"
+    );
+    assert!(
+        local_offset < 0.5 * flux_offset,
+        "global offsets: local flux {local_offset:e}, flux {flux_offset:e}"
     );
 }
