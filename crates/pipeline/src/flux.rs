@@ -181,19 +181,21 @@ fn triangle_flux(
 /// the three-point Gauss–Legendre rule. The swept volumes of a closed surface add up to
 /// `V(end) − V(start)` (the rate of change of a polyhedron's volume is the flux of its points'
 /// velocity), so the defects add up to the flux's volume change less that: what the global
-/// target restores, here attributed to the triangles where it arose. `start`, `mid` and `end`
-/// share their triangles.
+/// target restores, here attributed to the triangles where it arose.
 ///
 /// Fails on the first triangle (in order) where the field is not finite.
 pub fn triangle_volume_defects(
     field: &dyn VelocityField,
-    start: &TriMesh,
-    mid: Option<&TriMesh>,
-    end: &TriMesh,
-    t: f64,
-    dt: f64,
-    rule: TimeRule,
+    step: &StepSurfaces<'_>,
 ) -> Result<Vec<f64>, FluxError> {
+    let StepSurfaces {
+        start,
+        mid,
+        end,
+        t,
+        dt,
+        rule,
+    } = *step;
     let quadrature = radon_rule();
     let (p0, p1) = (start.positions(), end.positions());
     let pm = match (rule, mid) {
@@ -259,21 +261,34 @@ pub fn triangle_volume_defects(
     Ok(defects)
 }
 
-/// The volume change over the step from `t` to `t + dt` by `rule`: `start` is the surface at
-/// `t`, `end` at `t + dt`, `mid` at `t + dt/2` (needed by [`TimeRule::Simpson`], ignored by
-/// the trapezoid rule; `None` under Simpson falls back to the trapezoid).
+/// One step's surfaces, as the flux integrals in time see them.
+#[derive(Clone, Copy, Debug)]
+pub struct StepSurfaces<'a> {
+    /// The surface at `t`.
+    pub start: &'a TriMesh,
+    /// The surface at `t + dt/2`, `start` advected by half a step (needed by
+    /// [`TimeRule::Simpson`], ignored by the trapezoid rule; `None` under Simpson falls back
+    /// to the trapezoid).
+    pub mid: Option<&'a TriMesh>,
+    /// The surface at `t + dt`, with the same triangles as `start` (and `mid`).
+    pub end: &'a TriMesh,
+    /// The time at the start of the step.
+    pub t: f64,
+    /// The step.
+    pub dt: f64,
+    /// The rule in time.
+    pub rule: TimeRule,
+}
+
+/// The volume change over the step by its rule.
 pub fn step_volume_change(
     field: &dyn VelocityField,
-    start: &TriMesh,
-    mid: Option<&TriMesh>,
-    end: &TriMesh,
-    t: f64,
-    dt: f64,
-    rule: TimeRule,
+    step: &StepSurfaces<'_>,
 ) -> Result<FluxReport, FluxError> {
-    let rate_start = surface_flux(start, field, t)?;
-    let rate_end = surface_flux(end, field, t + dt)?;
-    let rate_mid = match (rule, mid) {
+    let (t, dt) = (step.t, step.dt);
+    let rate_start = surface_flux(step.start, field, t)?;
+    let rate_end = surface_flux(step.end, field, t + dt)?;
+    let rate_mid = match (step.rule, step.mid) {
         (TimeRule::Simpson, Some(m)) => Some(surface_flux(m, field, t + 0.5 * dt)?),
         _ => None,
     };

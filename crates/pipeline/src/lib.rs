@@ -19,7 +19,8 @@ mod tracker;
 
 pub use config::{InvariantChecks, RemeshingConfig, TrackerConfig, VolumeTarget};
 pub use flux::{
-    FluxError, FluxReport, TimeRule, step_volume_change, surface_flux, triangle_volume_defects,
+    FluxError, FluxReport, StepSurfaces, TimeRule, step_volume_change, surface_flux,
+    triangle_volume_defects,
 };
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;

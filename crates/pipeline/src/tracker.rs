@@ -12,7 +12,7 @@ use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_volume::{VolumeError, optimise_volume, optimise_volume_with_sources};
 
-use crate::flux::{FluxError, TimeRule, step_volume_change, triangle_volume_defects};
+use crate::flux::{FluxError, StepSurfaces, TimeRule, step_volume_change, triangle_volume_defects};
 use crate::remesh::{RemeshError, remesh};
 use crate::report::StageVolumes;
 use crate::sampling::{SamplingError, adaptive_samples};
@@ -287,29 +287,19 @@ impl FrontTracker {
                         )),
                     };
                     let flux_error = |error| TrackerError::Flux { step, error };
-                    let flux = step_volume_change(
-                        field,
-                        &self.surface,
-                        mid.as_ref(),
-                        &advected,
+                    let surfaces = StepSurfaces {
+                        start: &self.surface,
+                        mid: mid.as_ref(),
+                        end: &advected,
                         t,
                         dt,
-                        time_rule,
-                    )
-                    .map_err(flux_error)?;
+                        rule: time_rule,
+                    };
+                    let flux = step_volume_change(field, &surfaces).map_err(flux_error)?;
                     let defects = match config.volume_target {
-                        VolumeTarget::LocalFlux { .. } => Some(
-                            triangle_volume_defects(
-                                field,
-                                &self.surface,
-                                mid.as_ref(),
-                                &advected,
-                                t,
-                                dt,
-                                time_rule,
-                            )
-                            .map_err(flux_error)?,
-                        ),
+                        VolumeTarget::LocalFlux { .. } => {
+                            Some(triangle_volume_defects(field, &surfaces).map_err(flux_error)?)
+                        }
                         _ => None,
                     };
                     (Some(flux), defects)

@@ -10,7 +10,7 @@ use meniscus_fields::{
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_pipeline::{
-    FluxError, FrontTracker, TimeRule, TrackerConfig, TrackerError, VolumeTarget,
+    FluxError, FrontTracker, StepSurfaces, TimeRule, TrackerConfig, TrackerError, VolumeTarget,
     step_volume_change, surface_flux, triangle_volume_defects,
 };
 use meniscus_volume::VolumeConfig;
@@ -56,6 +56,25 @@ fn small_torus() -> TriMesh {
         ..TorusParams::default()
     })
     .expect("torus")
+}
+
+/// The step from `t` to `t + dt` through `start`, `mid` and `end`.
+fn surfaces<'a>(
+    start: &'a TriMesh,
+    mid: &'a TriMesh,
+    end: &'a TriMesh,
+    t: f64,
+    dt: f64,
+    rule: TimeRule,
+) -> StepSurfaces<'a> {
+    StepSurfaces {
+        start,
+        mid: Some(mid),
+        end,
+        t,
+        dt,
+        rule,
+    }
 }
 
 fn relative_gap(a: f64, b: f64) -> f64 {
@@ -172,7 +191,7 @@ fn time_rules_have_orders_two_and_four() {
     let error = |rule: TimeRule, dt: f64| {
         let (mid, end) = (carried(0.5 * dt), carried(dt));
         let flux =
-            step_volume_change(&field, &start, Some(&mid), &end, 0.0, dt, rule).expect("flux");
+            step_volume_change(&field, &surfaces(&start, &mid, &end, 0.0, dt, rule)).expect("flux");
         assert_eq!(flux.rule, rule);
         let exact = end.signed_volume() - start.signed_volume();
         (flux.change - exact).abs()
@@ -369,8 +388,9 @@ fn triangle_defects_of_a_translation_vanish() {
     for mesh in [sphere(), small_torus()] {
         let (mid, end) = advected_states(&mesh, &field, 0.0, dt);
         for rule in [TimeRule::Simpson, TimeRule::Trapezoid] {
-            let defects = triangle_volume_defects(&field, &mesh, Some(&mid), &end, 0.0, dt, rule)
-                .expect("defects");
+            let defects =
+                triangle_volume_defects(&field, &surfaces(&mesh, &mid, &end, 0.0, dt, rule))
+                    .expect("defects");
             assert_eq!(defects.len(), mesh.triangle_count());
             let scale = 1.7 * dt * mesh.area() / mesh.triangle_count() as f64;
             for (t, d) in defects.iter().enumerate() {
@@ -417,9 +437,9 @@ fn triangle_defects_add_up_to_what_the_flux_target_restores() {
     let (t, dt) = (0.4, 0.02);
     let (mid, end) = advected_states(&mesh, &field, t, dt);
     for rule in [TimeRule::Simpson, TimeRule::Trapezoid] {
-        let defects =
-            triangle_volume_defects(&field, &mesh, Some(&mid), &end, t, dt, rule).expect("defects");
-        let flux = step_volume_change(&field, &mesh, Some(&mid), &end, t, dt, rule)
+        let defects = triangle_volume_defects(&field, &surfaces(&mesh, &mid, &end, t, dt, rule))
+            .expect("defects");
+        let flux = step_volume_change(&field, &surfaces(&mesh, &mid, &end, t, dt, rule))
             .expect("flux")
             .change;
         let polyhedral = end.signed_volume() - mesh.signed_volume();
