@@ -429,13 +429,15 @@ fn density_and_jump(mesh: &TriMesh, values: &[f64]) -> (f64, f64) {
 /// The defects add up to the flux's volume change less the change of the polyhedral volume
 /// (the swept volumes tile the region between the two polyhedra), and on Enright's field
 /// they are a smooth field, far from zero (the flow bends the triangles between their
-/// corners), of which the sum is a small remainder.
+/// corners), of which the sum is a small remainder; Simpson's parabolic paths leave out the
+/// corners' own curved motion, which the trapezoid rule's straight ones count.
 #[test]
 fn triangle_defects_add_up_to_what_the_flux_target_restores() {
     let field = EnrightField::try_new(EnrightConfig::default()).expect("field");
     let mesh = icosphere(DVec3::splat(0.35), 0.15, 16);
     let (t, dt) = (0.4, 0.02);
     let (mid, end) = advected_states(&mesh, &field, t, dt);
+    let mut magnitudes = Vec::new();
     for rule in [TimeRule::Simpson, TimeRule::Trapezoid] {
         let defects = triangle_volume_defects(&field, &surfaces(&mesh, &mid, &end, t, dt, rule))
             .expect("defects");
@@ -466,7 +468,16 @@ fn triangle_defects_add_up_to_what_the_flux_target_restores() {
             jump < smooth * mean,
             "{rule:?}: jump {jump:e}, mean {mean:e}"
         );
+        magnitudes.push(magnitude);
     }
+    // On the parabolic paths Simpson's flux sees, the corners' curved motion no longer counts
+    // as a defect: the field is less than half the straight paths' (measured: 0.45).
+    assert!(
+        magnitudes[0] < 0.6 * magnitudes[1],
+        "Simpson {:e}, trapezoid {:e}",
+        magnitudes[0],
+        magnitudes[1]
+    );
 }
 
 /// Under the local flux target the volume stage aims each cell at its share of the defects:
