@@ -131,9 +131,11 @@ pub enum VolumeTarget {
     /// instead of zero, and the uniform offset corrects only what is left. The defects form a
     /// smooth field of both signs, tens of times larger than their sum; under
     /// [`VolumeTarget::Flux`] only that sum is restored, spread evenly by the offset, and the
-    /// rest shows after a few hundred steps as smooth bumps (Enright: 0.77 % of the radius at
-    /// t = 3 against 0.32 % with this target). One more flux quadrature per triangle at each
-    /// of the rule's instants.
+    /// rest shows after a few hundred steps as smooth bumps (Enright with the default sizing:
+    /// a shape error of 0.76 % of the radius at t = 3 under [`VolumeTarget::Flux`], 0.32 %
+    /// with this target). Costs a second flux quadrature of every triangle at each of the
+    /// rule's instants (the tracker's flux phase went from 18 to 46 ms per Enright step, with
+    /// 30 % more triangles).
     LocalFlux {
         /// The time-integration rule (default Simpson).
         time_rule: TimeRule,
