@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use crate::clip::{Clipper, Tri, is_edge};
 use crate::integrate::{CvtIntegrator, CvtMoments, DensityCvtIntegrator, PolygonIntegrator};
 use crate::piece::Piece;
-use crate::seeds::{QueryScratch, SeedIndex};
+use crate::seeds::{QueryScratch, SeedIndex, VoronoiSeeds};
 use crate::surface::squared_distance;
 use crate::{Point, RvdConfig, RvdError, Surface};
 
@@ -26,13 +26,14 @@ const MAX_WALK_STEPS: usize = 16;
 
 /// The restricted Voronoi diagram of seeds on a surface.
 ///
-/// Building it sorts the seeds into a BVH and computes their neighbour lists (the
-/// "neighbour search"); the polygons are computed on demand by each traversal, so a pass
-/// costs no memory per triangle.
+/// Building it with [`Self::new`] sorts the seeds into a BVH and computes their neighbour
+/// lists (the "neighbour search"); [`Self::with_seeds`] borrows seeds already prepared
+/// ([`VoronoiSeeds`]), so the diagrams of one seed set on several surfaces share that work.
+/// The polygons are computed on demand by each traversal, so a pass costs no memory per
+/// triangle.
 pub struct RestrictedVoronoi<'s, const D: usize> {
     surface: &'s Surface<D>,
-    seeds: SeedIndex<D>,
-    input: Vec<Point<D>>,
+    seeds: SeedsRef<'s, D>,
     /// Per surface vertex: the internal seed whose cell holds it, or [`UNKNOWN_CELL`] until a
     /// traversal has needed it.
     corner_cell: Vec<AtomicU32>,
@@ -50,15 +51,27 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
         seeds: &[Point<D>],
         config: &RvdConfig,
     ) -> Result<Self, RvdError> {
-        let index = SeedIndex::build(seeds, config)?;
-        Ok(Self {
+        Ok(Self::from_ref(
             surface,
-            seeds: index,
-            input: seeds.to_vec(),
+            SeedsRef::Owned(Box::new(VoronoiSeeds::new(seeds, config)?)),
+        ))
+    }
+
+    /// The diagram of prepared `seeds` on `surface` (no neighbour search: the seeds' BVH and
+    /// lists are shared). The result is the same as [`Self::new`] with the same seeds and
+    /// configuration, bit for bit.
+    pub fn with_seeds(surface: &'s Surface<D>, seeds: &'s VoronoiSeeds<D>) -> Self {
+        Self::from_ref(surface, SeedsRef::Borrowed(seeds))
+    }
+
+    fn from_ref(surface: &'s Surface<D>, seeds: SeedsRef<'s, D>) -> Self {
+        Self {
+            surface,
+            seeds,
             corner_cell: (0..surface.points().len())
                 .map(|_| AtomicU32::new(UNKNOWN_CELL))
                 .collect(),
-        })
+        }
     }
 
     /// The surface.
@@ -68,7 +81,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
 
     /// The seeds, in input order.
     pub fn seeds(&self) -> &[Point<D>] {
-        &self.input
+        self.seeds.prepared().points()
     }
 
     /// Integrates `integrator` over every piece; one value per seed (input order).
@@ -109,13 +122,13 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
 
     /// Mass, centroid, energy and gradient of every cell in one pass (no density).
     pub fn cvt(&self) -> CvtMoments<D> {
-        CvtMoments::from_cells(&self.input, self.integrate(&CvtIntegrator))
+        CvtMoments::from_cells(self.seeds(), self.integrate(&CvtIntegrator))
     }
 
     /// Like [`Self::cvt`] with a density per surface vertex (see [`DensityCvtIntegrator`],
     /// built for this diagram's surface).
     pub fn cvt_with_density(&self, density: &DensityCvtIntegrator<'_>) -> CvtMoments<D> {
-        CvtMoments::from_cells(&self.input, self.integrate(density))
+        CvtMoments::from_cells(self.seeds(), self.integrate(density))
     }
 
     /// Calls `visit` on every piece, sequentially, triangle by triangle in triangle order
@@ -268,6 +281,31 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             gi = gb;
         }
         seeds.nearest(a, query)
+    }
+}
+
+/// The seeds of a diagram: its own, or shared with other diagrams.
+enum SeedsRef<'s, const D: usize> {
+    Owned(Box<VoronoiSeeds<D>>),
+    Borrowed(&'s VoronoiSeeds<D>),
+}
+
+impl<const D: usize> SeedsRef<'_, D> {
+    #[inline]
+    fn prepared(&self) -> &VoronoiSeeds<D> {
+        match self {
+            SeedsRef::Owned(seeds) => seeds,
+            SeedsRef::Borrowed(seeds) => seeds,
+        }
+    }
+}
+
+impl<const D: usize> std::ops::Deref for SeedsRef<'_, D> {
+    type Target = SeedIndex<D>;
+
+    #[inline]
+    fn deref(&self) -> &SeedIndex<D> {
+        &self.prepared().index
     }
 }
 

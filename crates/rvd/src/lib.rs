@@ -39,8 +39,10 @@
 //! objective implements [`PolygonIntegrator`]. The conformation checks and the dual surface
 //! read [`Diagram::combinatorics`] (a cell is a disc when it has one component with Euler
 //! characteristic 1 and one boundary loop; two cells should share at most one open arc;
-//! [`DualTriangle`]s are oriented like the surface). The volume stage reads a [`Diagram`]'s
-//! per-seed pieces ([`Diagram::pieces_of_seed`]) with their labelled vertices.
+//! [`DualTriangle`]s are oriented like the surface). The volume stage integrates its cone
+//! volumes and walls over every piece with its labelled vertices (a [`PolygonIntegrator`]);
+//! its seeds stay put while the surface moves, so it prepares them once ([`VoronoiSeeds`])
+//! and builds each diagram with [`RestrictedVoronoi::with_seeds`].
 
 // Fixed-size coordinate arrays are indexed by dimension throughout: index loops read best.
 #![allow(clippy::needless_range_loop)]
@@ -64,6 +66,7 @@ pub use integrate::{
     CellMoments, CvtIntegrator, CvtMoments, DensityCvtIntegrator, PolygonIntegrator,
 };
 pub use piece::{EdgeSupport, Piece, VertexLabel};
+pub use seeds::VoronoiSeeds;
 pub use stored::{Diagram, PieceView};
 pub use surface::{Surface, lift_point, lift_seeds, spatial_part};
 

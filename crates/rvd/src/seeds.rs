@@ -28,6 +28,42 @@ use crate::{MAX_COORDINATE, Point, RvdConfig, RvdError};
 /// pruned only when its true distance exceeds the bound.
 const BOX_SLACK: f64 = 1e-12;
 
+/// Seeds prepared for restricted Voronoi diagrams: sorted into a BVH, with their nearest-first
+/// neighbour lists (the "neighbour search" of a pass). Built once, it serves the diagrams of
+/// the same seeds on any number of surfaces ([`crate::RestrictedVoronoi::with_seeds`]), for
+/// instance a surface and its moved copies.
+pub struct VoronoiSeeds<const D: usize> {
+    pub(crate) index: SeedIndex<D>,
+    /// The seeds in input order.
+    input: Vec<Point<D>>,
+}
+
+impl<const D: usize> VoronoiSeeds<D> {
+    /// Prepares `seeds`. Fails on an empty seed set ([`RvdError::NoSeeds`]), a non-finite or
+    /// out-of-range seed (naming it), or a bad configuration.
+    pub fn new(seeds: &[Point<D>], config: &RvdConfig) -> Result<Self, RvdError> {
+        Ok(Self {
+            index: SeedIndex::build(seeds, config)?,
+            input: seeds.to_vec(),
+        })
+    }
+
+    /// The seeds, in input order.
+    pub fn points(&self) -> &[Point<D>] {
+        &self.input
+    }
+
+    /// Number of seeds (at least one).
+    pub fn len(&self) -> usize {
+        self.input.len()
+    }
+
+    /// Always false: a seed set is never empty.
+    pub fn is_empty(&self) -> bool {
+        self.input.is_empty()
+    }
+}
+
 /// Seeds in internal order with their BVH and neighbour lists.
 pub(crate) struct SeedIndex<const D: usize> {
     /// Coordinates, internal order.

@@ -1,9 +1,10 @@
-//! Bit-identical results with 1 and 2 threads (explicit pools), for every traversal.
+//! Bit-identical results with 1 and 2 threads (explicit pools), for every traversal, and
+//! whether a diagram prepares its own seeds or shares prepared ones.
 
 mod common;
 
 use common::*;
-use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface};
+use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds};
 
 fn run<const D: usize>(
     surface: &Surface<D>,
@@ -15,7 +16,14 @@ fn run<const D: usize>(
         .build()
         .unwrap();
     pool.install(|| {
-        let rvd = RestrictedVoronoi::new(surface, seeds, &RvdConfig::default()).unwrap();
+        fingerprint(&RestrictedVoronoi::new(surface, seeds, &RvdConfig::default()).unwrap())
+    })
+}
+
+/// The bits of every traversal's results: CVT moments, component areas, dual triangles,
+/// piece and edge counts.
+fn fingerprint<const D: usize>(rvd: &RestrictedVoronoi<'_, D>) -> (Vec<u64>, usize, usize) {
+    {
         let cvt = rvd.cvt();
         let mut bits: Vec<u64> = cvt
             .cells
@@ -36,7 +44,7 @@ fn run<const D: usize>(
                 .flat_map(|d| d.seeds.map(u64::from)),
         );
         (bits, diagram.piece_count(), comb.edges.len())
-    })
+    }
 }
 
 fn check<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>]) {
@@ -58,4 +66,28 @@ fn thread_count_does_not_change_results() {
         &lifted,
         &meniscus_rvd::lift_seeds(&points, &normals, 0.1).unwrap(),
     );
+}
+
+#[test]
+fn shared_seeds_give_the_same_diagrams() {
+    // One seed set on a sphere and on a moved copy of it (scaled and sheared), prepared once.
+    let mesh = sphere(30);
+    let (points, _) = surface_points(&mesh, 1500, 0.01, 5);
+    let seeds = to_points3(&points);
+    let moved_positions: Vec<_> = mesh
+        .positions()
+        .iter()
+        .map(|p| glam::DVec3::new(1.02 * p.x + 0.03 * p.y, 0.99 * p.y, p.z + 0.01))
+        .collect();
+    let moved = meniscus_mesh::TriMesh::new_unchecked(moved_positions, mesh.triangles().to_vec());
+    let prepared = VoronoiSeeds::new(&seeds, &RvdConfig::default()).unwrap();
+    assert_eq!(prepared.points(), &seeds[..]);
+    for (name, m) in [("sphere", &mesh), ("moved sphere", &moved)] {
+        let surface = Surface::from_mesh(m).unwrap();
+        let own =
+            fingerprint(&RestrictedVoronoi::new(&surface, &seeds, &RvdConfig::default()).unwrap());
+        let shared = fingerprint(&RestrictedVoronoi::with_seeds(&surface, &prepared));
+        assert!(own.1 > 0 && own.2 > 0, "{name}: an empty diagram");
+        assert!(own == shared, "{name}: shared seeds change the diagram");
+    }
 }

@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
-use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface};
+use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds};
 use rayon::prelude::*;
 
 use crate::cells::{CellSide, JacobianInput, gather};
@@ -219,7 +219,8 @@ pub(crate) struct Evaluation {
 /// The fixed side of the computation: seeds, origin and the `S_adv` contributions.
 pub(crate) struct Evaluator<'a> {
     seeds: Vec<DVec3>,
-    seed_points: Vec<[f64; 3]>,
+    /// The seeds prepared once for the diagrams on `S_adv` and on every moved `S_new`.
+    prepared: VoronoiSeeds<3>,
     origin: DVec3,
     adv: Vec<CellSide>,
     adv_mesh: &'a TriMesh,
@@ -239,18 +240,26 @@ impl<'a> Evaluator<'a> {
         sources: Option<&[f64]>,
     ) -> Result<Self, VolumeError> {
         let seed_points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
+        // A bad seed is reported against S_adv, the first surface it meets.
+        let prepared =
+            VoronoiSeeds::new(&seed_points, &RvdConfig::default()).map_err(|source| {
+                VolumeError::Rvd {
+                    surface: SurfaceRole::Advected,
+                    source,
+                }
+            })?;
         let adv = surface_cells(
             s_adv,
             SurfaceRole::Advected,
             seeds,
-            &seed_points,
+            &prepared,
             origin,
             None,
             sources,
         )?;
         Ok(Self {
             seeds: seeds.to_vec(),
-            seed_points,
+            prepared,
             origin,
             adv,
             adv_mesh: s_adv,
@@ -291,7 +300,7 @@ impl<'a> Evaluator<'a> {
             s_new,
             SurfaceRole::New,
             &self.seeds,
-            &self.seed_points,
+            &self.prepared,
             self.origin,
             jacobian_input.as_ref(),
             None,
@@ -419,12 +428,12 @@ struct Wall {
     exact: bool,
 }
 
-/// The per-cell contributions of one surface (diagram computed here).
+/// The per-cell contributions of one surface (diagram computed here, on the prepared seeds).
 fn surface_cells(
     mesh: &TriMesh,
     role: SurfaceRole,
     seeds: &[DVec3],
-    seed_points: &[[f64; 3]],
+    prepared: &VoronoiSeeds<3>,
     origin: DVec3,
     jacobian: Option<&JacobianInput<'_>>,
     sources: Option<&[f64]>,
@@ -434,7 +443,6 @@ fn surface_cells(
         source,
     };
     let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
-    let rvd =
-        RestrictedVoronoi::new(&surface, seed_points, &RvdConfig::default()).map_err(rvd_error)?;
+    let rvd = RestrictedVoronoi::with_seeds(&surface, prepared);
     Ok(gather(&rvd, seeds, origin, jacobian, sources))
 }

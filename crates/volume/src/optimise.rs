@@ -26,7 +26,8 @@
 //! value, when the step's predicted decrease of `E` is below
 //! [`VolumeConfig::min_relative_decrease`] times `E`, after [`VolumeConfig::max_iterations`]
 //! iterations, or when no step decreases `E`. Each iteration and each halving computes the
-//! diagram of the seeds on the moved `S_new` (that of `S_adv` is computed once).
+//! diagram of the seeds on the moved `S_new` (that of `S_adv` is computed once, and the
+//! seeds are prepared for the kernel once: [`meniscus_rvd::VoronoiSeeds`]).
 //! Vertices with a zero normal (no non-degenerate triangle) or no edge do not move.
 //!
 //! **Global constraint** (optional, [`VolumeConfig::target_volume`]): afterwards, one
