@@ -5,8 +5,11 @@ use std::time::Instant;
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
+use std::sync::Mutex;
+
 use meniscus_rvd::{
-    CvtMoments, DensityCvtIntegrator, Point, RestrictedVoronoi, RvdConfig, Surface, spatial_part,
+    CvtMoments, DensityCvtIntegrator, Point, RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds,
+    spatial_part,
 };
 
 use crate::{CvtError, Density, Projection, SurfaceProjector};
@@ -26,7 +29,16 @@ pub struct CvtDomain<const D: usize> {
     density: Option<Vec<f64>>,
     rvd: RvdConfig,
     area: f64,
+    /// The seeds of the last evaluation, prepared for the kernel: the next evaluation moves
+    /// them ([`VoronoiSeeds::moved`]) instead of preparing its seeds from scratch. Only a
+    /// speed-up: the results are the same bits either way.
+    last_seeds: Mutex<Option<VoronoiSeeds<D>>>,
 }
+
+/// Spare neighbours the CVT keeps per seed ([`RvdConfig::spare_neighbours`]): the seeds
+/// move by a fraction of their spacing per iteration, which 12 more than the 20 listed
+/// cover for several iterations.
+const CVT_SPARE_NEIGHBOURS: usize = 12;
 
 impl CvtDomain<3> {
     /// The isotropic domain of `mesh`. Fails on an empty mesh, a non-finite vertex, a bad
@@ -67,8 +79,12 @@ impl<const D: usize> CvtDomain<D> {
             projector,
             lift_scale,
             density: None,
-            rvd: RvdConfig::default(),
+            rvd: RvdConfig {
+                spare_neighbours: CVT_SPARE_NEIGHBOURS,
+                ..RvdConfig::default()
+            },
             area,
+            last_seeds: Mutex::new(None),
         })
     }
 
@@ -129,13 +145,26 @@ impl<const D: usize> CvtDomain<D> {
     /// One RVD evaluation: mass, centroid, energy and gradient of every cell (with the
     /// density if there is one).
     pub fn evaluate(&self, seeds: &[Point<D>]) -> Result<CvtMoments<D>, CvtError> {
-        let rvd = RestrictedVoronoi::new(&self.surface, seeds, &self.rvd)?;
-        match &self.density {
-            None => Ok(rvd.cvt()),
-            Some(rho) => {
-                Ok(rvd.cvt_with_density(&DensityCvtIntegrator::try_new(&self.surface, rho)?))
+        // A poisoned lock only means another evaluation panicked: its cache is still sound.
+        let mut last = self
+            .last_seeds
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let prepared = match last.take() {
+            Some(previous) if previous.len() == seeds.len() => previous.moved(seeds, &self.rvd)?,
+            _ => VoronoiSeeds::new(seeds, &self.rvd)?,
+        };
+        let moments = {
+            let rvd = RestrictedVoronoi::with_seeds(&self.surface, &prepared);
+            match &self.density {
+                None => rvd.cvt(),
+                Some(rho) => {
+                    rvd.cvt_with_density(&DensityCvtIntegrator::try_new(&self.surface, rho)?)
+                }
             }
-        }
+        };
+        *last = Some(prepared);
+        Ok(moments)
     }
 
     /// The point of the surface in `R^D` over the mesh point nearest to the spatial part `x`,

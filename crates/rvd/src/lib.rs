@@ -26,7 +26,10 @@
 //! nearest first, until the security radius (no seed farther than twice the distance from
 //! the seed to the polygon's farthest vertex can cut); a half-plane filter skips neighbours
 //! whose bisector clearly misses the polygon. Lists hold [`RvdConfig::neighbours`] seeds and
-//! are extended by a range query when a piece needs more. Every slack in these tests is
+//! are extended by a range query when a piece needs more. Optimisers move their seeds a
+//! little per iteration: [`VoronoiSeeds::moved`] keeps the longer lists of the last set
+//! ([`RvdConfig::spare_neighbours`]) where a distance certificate shows them still exact,
+//! and searches only the rest. Every slack in these tests is
 //! relative to the squared distances involved and covers the rounding of the model, so
 //! culling never changes the result.
 //!
@@ -34,8 +37,9 @@
 //! accumulated per fixed block of triangles and merged in block order.
 //!
 //! **For the other stages.** An optimiser (Lloyd, L-BFGS) builds the [`Surface`] once per
-//! optimisation, then per iteration `RestrictedVoronoi::new(&surface, &seeds, &config)?.cvt()`
-//! for mass, centroids, energy and gradient together (or `.cvt_with_density(..)`); its own
+//! optimisation, then per iteration `RestrictedVoronoi::with_seeds(&surface, &prepared).cvt()`
+//! (`prepared` a [`VoronoiSeeds`], from `VoronoiSeeds::new` or the last one's `moved`) for
+//! mass, centroids, energy and gradient together (or `.cvt_with_density(..)`); its own
 //! objective implements [`PolygonIntegrator`]. The conformation checks and the dual surface
 //! read [`Diagram::combinatorics`] (a cell is a disc when it has one component with Euler
 //! characteristic 1 and one boundary loop; two cells should share at most one open arc;
@@ -87,6 +91,10 @@ pub struct RvdConfig {
     /// Seeds per BVH primitive: runs of this many consecutive seeds in Morton order share
     /// one box (1 to 255).
     pub seeds_per_leaf: usize,
+    /// Neighbours kept per seed beyond [`Self::neighbours`] (0 to 1024), with the radius they
+    /// cover, so that [`VoronoiSeeds::moved`] can certify the lists of seeds that moved
+    /// little instead of searching again; 0 keeps none (and `moved` searches every list).
+    pub spare_neighbours: usize,
 }
 
 impl Default for RvdConfig {
@@ -94,6 +102,7 @@ impl Default for RvdConfig {
         Self {
             neighbours: 20,
             seeds_per_leaf: 8,
+            spare_neighbours: 0,
         }
     }
 }

@@ -48,9 +48,30 @@ impl<const D: usize> VoronoiSeeds<D> {
         })
     }
 
+    /// The seeds of this set moved to `seeds` (same count, same input order), prepared:
+    /// the same, bit for bit, as [`Self::new`]`(seeds, config)`, and cheaper when this set
+    /// kept spare neighbours ([`RvdConfig::spare_neighbours`], same configuration) and the
+    /// seeds moved little. A seed `i` whose displacement `δ_i`, plus the largest
+    /// displacement `δ_max`, plus the `k`-th distance among its kept neighbours at the new
+    /// positions, stays below the radius `ρ_i` they covered keeps them (any other seed `j`
+    /// was at least `ρ_i` away and is now at least `ρ_i − δ_i − δ_j` away, so the `k` nearest
+    /// are among them); the others are searched again. Fails like [`Self::new`].
+    pub fn moved(&self, seeds: &[Point<D>], config: &RvdConfig) -> Result<Self, RvdError> {
+        Ok(Self {
+            index: self.index.moved(seeds, config)?,
+            input: seeds.to_vec(),
+        })
+    }
+
     /// The seeds, in input order.
     pub fn points(&self) -> &[Point<D>] {
         &self.input
+    }
+
+    /// How many seeds kept their spare neighbours when this set was prepared by
+    /// [`Self::moved`] (all others were searched again; 0 for [`Self::new`]).
+    pub fn reused_lists(&self) -> usize {
+        self.index.reused
     }
 
     /// Number of seeds (at least one).
@@ -76,6 +97,31 @@ pub(crate) struct SeedIndex<const D: usize> {
     /// `k` nearest neighbours of each seed (internal indices), nearest first, `k` per seed.
     lists: Vec<u32>,
     k: usize,
+    /// Longer lists kept for [`SeedIndex::moved`] (none when `spare_neighbours` is 0).
+    spare: SpareLists,
+    /// Seeds whose lists [`SeedIndex::moved`] certified instead of searching.
+    reused: usize,
+}
+
+/// Per internal seed, its `stride` nearest seeds (internal indices, nearest first, padded
+/// with `u32::MAX`) and a radius `ρ`: every other seed is at least `ρ` away.
+#[derive(Default)]
+struct SpareLists {
+    stride: usize,
+    lists: Vec<u32>,
+    radius: Vec<f64>,
+}
+
+/// The outputs of the list builder for one run of members.
+struct ListChunk<'a> {
+    /// Internal seeds, spatially coherent (increasing internal order).
+    members: &'a [u32],
+    /// `k` slots per member.
+    lists: &'a mut [u32],
+    /// `stride` slots per member (empty without spare lists).
+    spare: &'a mut [u32],
+    /// One per member (empty without spare lists).
+    radius: &'a mut [f64],
 }
 
 /// Reusable buffers of one worker for BVH queries.
@@ -87,6 +133,16 @@ pub(crate) struct QueryScratch {
 
 impl<const D: usize> SeedIndex<D> {
     pub(crate) fn build(seeds: &[Point<D>], config: &RvdConfig) -> Result<Self, RvdError> {
+        let mut index = Self::sorted(seeds, config)?;
+        let members: Vec<u32> = (0..index.points.len() as u32).collect();
+        let (lists, spare) = index.compute_lists(&members);
+        index.lists = lists;
+        index.spare = spare;
+        Ok(index)
+    }
+
+    /// The seeds checked, in internal order, with their BVH; no lists yet.
+    fn sorted(seeds: &[Point<D>], config: &RvdConfig) -> Result<Self, RvdError> {
         if seeds.is_empty() {
             return Err(RvdError::NoSeeds);
         }
@@ -104,6 +160,11 @@ impl<const D: usize> SeedIndex<D> {
         if config.neighbours == 0 || config.neighbours > 1024 {
             return Err(RvdError::BadConfig {
                 field: "neighbours",
+            });
+        }
+        if config.spare_neighbours > 1024 {
+            return Err(RvdError::BadConfig {
+                field: "spare_neighbours",
             });
         }
         // Internal order: Morton order of the first three coordinates (ties by input index),
@@ -134,15 +195,134 @@ impl<const D: usize> SeedIndex<D> {
         };
         let bvh = build_bvh2(&boxes, params, &mut Duration::default());
         let k = config.neighbours.min(seeds.len() - 1);
-        let mut index = Self {
+        let stride = if config.spare_neighbours == 0 {
+            0
+        } else {
+            (k + config.spare_neighbours).min(seeds.len() - 1)
+        };
+        Ok(Self {
             points,
             original,
             bvh,
             bucket,
             lists: Vec::new(),
             k,
+            spare: SpareLists {
+                stride,
+                ..SpareLists::default()
+            },
+            reused: 0,
+        })
+    }
+
+    /// See [`VoronoiSeeds::moved`]. The new internal order, BVH and lists are those of a
+    /// fresh [`SeedIndex::build`]; only the search for the lists is skipped where certified.
+    fn moved(&self, seeds: &[Point<D>], config: &RvdConfig) -> Result<Self, RvdError> {
+        let mut index = Self::sorted(seeds, config)?;
+        let n = index.points.len();
+        let (k, stride) = (index.k, index.spare.stride);
+        if stride == 0
+            || n != self.points.len()
+            || stride != self.spare.stride
+            || k != self.k
+            || index.lists_complete()
+        {
+            let members: Vec<u32> = (0..n as u32).collect();
+            let (lists, spare) = index.compute_lists(&members);
+            index.lists = lists;
+            index.spare = spare;
+            return Ok(index);
+        }
+        // Old internal index of each input index, new internal index of each input index.
+        let mut old_of = vec![0u32; n];
+        for (i, &o) in self.original.iter().enumerate() {
+            old_of[o as usize] = i as u32;
+        }
+        let mut new_of = vec![0u32; n];
+        for (i, &o) in index.original.iter().enumerate() {
+            new_of[o as usize] = i as u32;
+        }
+        // Displacements (new internal order), and an absolute slack covering the rounding of
+        // distances between coordinates of this magnitude.
+        let shift: Vec<f64> = (0..n)
+            .map(|i| {
+                let old = &self.points[old_of[index.original[i] as usize] as usize];
+                squared_distance(&index.points[i], old).sqrt()
+            })
+            .collect();
+        let shift_max = shift.iter().fold(0.0f64, |a, &b| a.max(b));
+        let magnitude = index
+            .points
+            .iter()
+            .chain(&self.points)
+            .flat_map(|p| p.iter())
+            .fold(0.0f64, |a, &b| a.max(b.abs()));
+        let slack = 64.0 * f64::EPSILON * magnitude;
+        let mut lists = vec![0u32; n * k];
+        let mut spare = vec![u32::MAX; n * stride];
+        let mut radius = vec![0.0f64; n];
+        let failed: Vec<u32> = lists
+            .par_chunks_mut(LIST_CHUNK * k)
+            .zip(spare.par_chunks_mut(LIST_CHUNK * stride))
+            .zip(radius.par_chunks_mut(LIST_CHUNK))
+            .enumerate()
+            .map(|(c, ((lists, spare), radius))| {
+                let mut near: Vec<(u64, u32, u32)> = Vec::with_capacity(stride);
+                let mut failed = Vec::new();
+                for (m, r) in radius.iter_mut().enumerate() {
+                    let i = c * LIST_CHUNK + m;
+                    let old = old_of[index.original[i] as usize] as usize;
+                    near.clear();
+                    for &j in &self.spare.lists[old * stride..(old + 1) * stride] {
+                        if j == u32::MAX {
+                            break;
+                        }
+                        let o = self.original[j as usize];
+                        let jn = new_of[o as usize];
+                        let d = squared_distance(&index.points[i], &index.points[jn as usize]);
+                        near.push((d.to_bits(), o, jn));
+                    }
+                    near.sort_unstable();
+                    // ρ_i less what the seeds may have moved toward each other, less rounding.
+                    let covered = (self.spare.radius[old] - shift[i] - shift_max - slack)
+                        * (1.0 - CERTIFICATE_SLACK);
+                    let certified =
+                        near.len() >= k && f64::from_bits(near[k - 1].0).sqrt() + slack < covered;
+                    if !certified {
+                        failed.push(i as u32);
+                        continue;
+                    }
+                    for (dst, e) in lists[m * k..(m + 1) * k].iter_mut().zip(&near) {
+                        *dst = e.2;
+                    }
+                    for (dst, e) in spare[m * stride..(m + 1) * stride].iter_mut().zip(&near) {
+                        *dst = e.2;
+                    }
+                    *r = covered;
+                }
+                failed
+            })
+            .reduce(Vec::new, |mut a, b| {
+                a.extend(b);
+                a
+            });
+        index.reused = n - failed.len();
+        if !failed.is_empty() {
+            let (found, found_spare) = index.compute_lists(&failed);
+            for (f, &i) in failed.iter().enumerate() {
+                let i = i as usize;
+                lists[i * k..(i + 1) * k].copy_from_slice(&found[f * k..(f + 1) * k]);
+                spare[i * stride..(i + 1) * stride]
+                    .copy_from_slice(&found_spare.lists[f * stride..(f + 1) * stride]);
+                radius[i] = found_spare.radius[f];
+            }
+        }
+        index.lists = lists;
+        index.spare = SpareLists {
+            stride,
+            lists: spare,
+            radius,
         };
-        index.lists = index.build_lists();
         Ok(index)
     }
 
@@ -166,112 +346,172 @@ impl<const D: usize> SeedIndex<D> {
         self.k
     }
 
-    /// Every seed's `k` nearest neighbours, bucket by bucket: the seeds of a bucket (a run of
-    /// the internal order, hence spatially compact) share one BVH traversal that gathers
-    /// every seed within a radius `r` of the bucket's box; each member then keeps the
-    /// candidates within `r` of itself (a branch-free distance scan over a contiguous copy)
-    /// and selects its `k` nearest among them. The selection is exact whenever at least `k`
-    /// candidates lie within `r` (any other seed is farther than `r`); otherwise that member
-    /// falls back to a k-nearest query. `r` is carried from bucket to bucket.
+    /// The `k` nearest neighbours of each of `members` (and their spare lists when the
+    /// index keeps them), `k` slots per member in `members` order, bucket by bucket: a
+    /// run of members (spatially compact) shares one BVH traversal that gathers every seed
+    /// within a radius `r` of the run's box; each member then keeps the candidates within
+    /// `r` of itself (a branch-free distance scan over a contiguous copy) and selects its
+    /// nearest among them. The selection is exact whenever enough candidates lie within `r`
+    /// (any other seed is farther than `r`); otherwise that member falls back to a k-nearest
+    /// query. `r` is carried from bucket to bucket.
     #[inline(never)]
-    fn build_lists(&self) -> Vec<u32> {
-        let n = self.points.len();
-        let k = self.k;
-        let mut lists = vec![0u32; n * k];
+    fn compute_lists(&self, members: &[u32]) -> (Vec<u32>, SpareLists) {
+        let (k, stride) = (self.k, self.spare.stride);
+        let m = members.len();
+        let mut lists = vec![0u32; m * k];
+        let mut spare = SpareLists {
+            stride,
+            lists: vec![u32::MAX; m * stride],
+            radius: vec![0.0; if stride > 0 { m } else { 0 }],
+        };
         if k == 0 {
-            return lists;
+            return (lists, spare);
         }
-        lists
-            .par_chunks_mut(LIST_CHUNK * k)
-            .enumerate()
-            .for_each_init(ListScratch::<D>::default, |scratch, (c, out)| {
-                let first = c * LIST_CHUNK;
-                let last = (first + LIST_CHUNK).min(n);
-                let mut radius: Option<f64> = None;
-                let mut b0 = first;
-                while b0 < last {
-                    if radius.is_none() {
-                        let p = &self.points[b0];
-                        self.knn(p, Some(b0 as u32), k, f64::INFINITY, &mut scratch.query);
-                        let dk = scratch.query.best.last().map_or(0.0, |b| b.0).sqrt();
-                        radius = Some(dk * LIST_RADIUS_MARGIN);
-                    }
-                    let r = radius.expect("set above");
-                    let r2 = r * r;
-                    // Grow the bucket while its box stays small against the radius estimate
-                    // (so the gathered candidates stay few).
-                    let mut lo = [f64::INFINITY; 3];
-                    let mut hi = [f64::NEG_INFINITY; 3];
-                    let mut b1 = b0;
-                    while b1 < last && b1 - b0 < LIST_BUCKET {
-                        let p = &self.points[b1];
-                        let mut nlo = lo;
-                        let mut nhi = hi;
-                        for a in 0..3 {
-                            nlo[a] = nlo[a].min(p[a]);
-                            nhi[a] = nhi[a].max(p[a]);
-                        }
-                        let diag2: f64 = (0..3).map(|a| (nhi[a] - nlo[a]).powi(2)).sum();
-                        if b1 > b0 && diag2 > 2.0 * r2 {
-                            break;
-                        }
-                        lo = nlo;
-                        hi = nhi;
-                        b1 += 1;
-                    }
-                    self.gather(
-                        &lo,
-                        &hi,
-                        r2,
-                        &mut scratch.candidates,
-                        &mut scratch.query.stack,
-                    );
-                    scratch.points.clear();
-                    scratch
-                        .points
-                        .extend(scratch.candidates.iter().map(|&j| self.points[j as usize]));
-                    let mut widest = 0.0f64;
-                    for i in b0..b1 {
-                        let p = &self.points[i];
-                        let near = &mut scratch.near;
-                        near.clear();
-                        for (q, &j) in scratch.points.iter().zip(&scratch.candidates) {
-                            let d = squared_distance(p, q);
-                            if d <= r2 && j as usize != i {
-                                // Non-negative floats order like their bits: the tuple's
-                                // order is the neighbour order (distance, input index).
-                                near.push((d.to_bits(), self.original[j as usize], j));
-                            }
-                        }
-                        let slot = &mut out[(i - first) * k..(i - first + 1) * k];
-                        if near.len() >= k {
-                            if near.len() > k {
-                                near.select_nth_unstable(k - 1);
-                            }
-                            let kept = &mut near[..k];
-                            kept.sort_unstable();
-                            for (dst, e) in slot.iter_mut().zip(kept.iter()) {
-                                *dst = e.2;
-                            }
-                            widest = widest.max(f64::from_bits(kept[k - 1].0));
-                        } else {
-                            // Fewer than k within r: try twice the radius, then everything.
-                            self.knn(p, Some(i as u32), k, 4.0 * r2, &mut scratch.query);
-                            if scratch.query.best.len() < k {
-                                self.knn(p, Some(i as u32), k, f64::INFINITY, &mut scratch.query);
-                            }
-                            for (dst, e) in slot.iter_mut().zip(&scratch.query.best) {
-                                *dst = e.2;
-                            }
-                            widest = widest.max(scratch.query.best.last().map_or(0.0, |b| b.0));
-                        }
-                    }
-                    // Next bucket: a little more than this one needed.
-                    radius = Some(widest.sqrt() * LIST_RADIUS_MARGIN);
-                    b0 = b1;
-                }
+        // Split the outputs into one chunk per parallel work item.
+        let mut chunks = Vec::with_capacity(m.div_ceil(LIST_CHUNK));
+        let (mut rest_l, mut rest_s, mut rest_r) =
+            (&mut lists[..], &mut spare.lists[..], &mut spare.radius[..]);
+        for run in members.chunks(LIST_CHUNK) {
+            let (l, tl) = std::mem::take(&mut rest_l).split_at_mut(run.len() * k);
+            let (sp, ts) = std::mem::take(&mut rest_s).split_at_mut(run.len() * stride);
+            let (r, tr) =
+                std::mem::take(&mut rest_r).split_at_mut(if stride > 0 { run.len() } else { 0 });
+            (rest_l, rest_s, rest_r) = (tl, ts, tr);
+            chunks.push(ListChunk {
+                members: run,
+                lists: l,
+                spare: sp,
+                radius: r,
             });
-        lists
+        }
+        chunks
+            .into_par_iter()
+            .for_each_init(ListScratch::<D>::default, |scratch, chunk| {
+                self.chunk_lists(chunk, scratch)
+            });
+        (lists, spare)
+    }
+
+    /// The lists of one chunk of members (see [`Self::compute_lists`]).
+    fn chunk_lists(&self, out: ListChunk<'_>, scratch: &mut ListScratch<D>) {
+        let (k, stride) = (self.k, self.spare.stride);
+        // Seeds selected per member: the list, or the longer spare list.
+        let want = k.max(stride);
+        let members = out.members;
+        let mut radius: Option<f64> = None;
+        let mut b0 = 0;
+        while b0 < members.len() {
+            if radius.is_none() {
+                let first = members[b0];
+                let p = &self.points[first as usize];
+                self.knn(p, Some(first), k, f64::INFINITY, &mut scratch.query);
+                let dk = scratch.query.best.last().map_or(0.0, |b| b.0).sqrt();
+                radius = Some(dk * LIST_RADIUS_MARGIN);
+            }
+            let r = radius.expect("set above");
+            let r2 = r * r;
+            // Grow the bucket while its box stays small against the radius estimate (so the
+            // gathered candidates stay few).
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            let mut b1 = b0;
+            while b1 < members.len() && b1 - b0 < LIST_BUCKET {
+                let p = &self.points[members[b1] as usize];
+                let mut nlo = lo;
+                let mut nhi = hi;
+                for a in 0..3 {
+                    nlo[a] = nlo[a].min(p[a]);
+                    nhi[a] = nhi[a].max(p[a]);
+                }
+                let diag2: f64 = (0..3).map(|a| (nhi[a] - nlo[a]).powi(2)).sum();
+                if b1 > b0 && diag2 > 2.0 * r2 {
+                    break;
+                }
+                lo = nlo;
+                hi = nhi;
+                b1 += 1;
+            }
+            self.gather(
+                &lo,
+                &hi,
+                r2,
+                &mut scratch.candidates,
+                &mut scratch.query.stack,
+            );
+            scratch.points.clear();
+            scratch
+                .points
+                .extend(scratch.candidates.iter().map(|&j| self.points[j as usize]));
+            let mut widest = 0.0f64;
+            for slot in b0..b1 {
+                let i = members[slot];
+                let p = &self.points[i as usize];
+                let near = &mut scratch.near;
+                near.clear();
+                for (q, &j) in scratch.points.iter().zip(&scratch.candidates) {
+                    let d = squared_distance(p, q);
+                    if d <= r2 && j != i {
+                        // Non-negative floats order like their bits: the tuple's order is the
+                        // neighbour order (distance, input index).
+                        near.push((d.to_bits(), self.original[j as usize], j));
+                    }
+                }
+                // The selected neighbours, nearest first, and the radius they cover.
+                let (kept, covered): (&[(u64, u32, u32)], f64) = if near.len() >= k {
+                    let take = want.min(near.len());
+                    if near.len() > take {
+                        near.select_nth_unstable(take - 1);
+                    }
+                    near[..take].sort_unstable();
+                    // Every seed within r is in `near`; past `take` the last one kept bounds
+                    // the rest.
+                    let covered = if near.len() > take {
+                        f64::from_bits(near[take - 1].0).sqrt()
+                    } else {
+                        r
+                    };
+                    (&near[..take], covered)
+                } else {
+                    // Fewer than k within r: try twice the radius, then everything.
+                    let mut bound = 4.0 * r2;
+                    self.knn(p, Some(i), want, bound, &mut scratch.query);
+                    if scratch.query.best.len() < k {
+                        bound = f64::INFINITY;
+                        self.knn(p, Some(i), want, bound, &mut scratch.query);
+                    }
+                    near.clear();
+                    near.extend(
+                        scratch
+                            .query
+                            .best
+                            .iter()
+                            .map(|&(d, o, j)| (d.to_bits(), o, j)),
+                    );
+                    let covered = if near.len() == want {
+                        f64::from_bits(near[want - 1].0).sqrt()
+                    } else {
+                        bound.sqrt()
+                    };
+                    (&near[..], covered)
+                };
+                for (dst, e) in out.lists[slot * k..(slot + 1) * k].iter_mut().zip(kept) {
+                    *dst = e.2;
+                }
+                widest = widest.max(f64::from_bits(kept[k - 1].0));
+                if stride > 0 {
+                    for (dst, e) in out.spare[slot * stride..(slot + 1) * stride]
+                        .iter_mut()
+                        .zip(kept)
+                    {
+                        *dst = e.2;
+                    }
+                    out.radius[slot] = covered;
+                }
+            }
+            // Next bucket: a little more than this one needed.
+            radius = Some(widest.sqrt() * LIST_RADIUS_MARGIN);
+            b0 = b1;
+        }
     }
 
     /// All seeds whose box lies within squared distance `r2` of the box `[lo, hi]`.
@@ -489,6 +729,9 @@ fn before(d: f64, o: u32, e: f64, p: u32) -> bool {
     d < e || (d == e && o < p)
 }
 
+/// Relative slack of the certificate of [`SeedIndex::moved`], far above the rounding of
+/// the distances it compares.
+const CERTIFICATE_SLACK: f64 = 1e-9;
 /// Seeds per bucket of the list builder (one BVH gather each).
 const LIST_BUCKET: usize = 16;
 /// Seeds per parallel work item of the list builder.
@@ -568,7 +811,10 @@ mod tests {
     /// Every list is the exact k-nearest prefix (distance, then input index) of a brute-force
     /// sort, in 3-D and 6-D, with clustered and duplicated seeds.
     fn check<const D: usize>(seeds: &[Point<D>], config: &RvdConfig) {
-        let index = SeedIndex::build(seeds, config).unwrap();
+        check_index(&SeedIndex::build(seeds, config).unwrap(), seeds);
+    }
+
+    fn check_index<const D: usize>(index: &SeedIndex<D>, seeds: &[Point<D>]) {
         let internal_of: Vec<u32> = {
             let mut v = vec![0u32; seeds.len()];
             for (k, &o) in index.original.iter().enumerate() {
@@ -608,6 +854,14 @@ mod tests {
             &RvdConfig {
                 neighbours: 5,
                 seeds_per_leaf: 1,
+                spare_neighbours: 0,
+            },
+        );
+        check(
+            &seeds,
+            &RvdConfig {
+                spare_neighbours: 7,
+                ..RvdConfig::default()
             },
         );
         let lifted: Vec<Point<6>> = seeds
@@ -615,5 +869,58 @@ mod tests {
             .map(|p| [p[0], p[1], p[2], 0.3 * p[0], -0.2 * p[2], 0.1 * p[1]])
             .collect();
         check(&lifted, &RvdConfig::default());
+    }
+
+    /// Moved seeds: the lists are those of a fresh build (exact k-nearest prefixes), whether
+    /// they were certified or searched again, and the internal order is the fresh one; small
+    /// moves certify most lists, a few far jumps force searches.
+    #[test]
+    fn moved_lists_are_the_fresh_lists() {
+        let mut rng = SplitMix64::new(11);
+        let seeds: Vec<Point<3>> = (0..4000).map(|_| rng.unit_vector().to_array()).collect();
+        let config = RvdConfig {
+            spare_neighbours: 12,
+            ..RvdConfig::default()
+        };
+        let mut index = SeedIndex::build(&seeds, &config).unwrap();
+        let spacing = (4.0 * std::f64::consts::PI / seeds.len() as f64).sqrt();
+        let mut current = seeds.clone();
+        for round in 0..4 {
+            for (s, p) in current.iter_mut().enumerate() {
+                // Small jitter everywhere, and a few seeds thrown far in the second round.
+                let step = if round == 1 && s % 500 == 0 {
+                    0.3
+                } else {
+                    0.02 * spacing
+                };
+                for c in p.iter_mut() {
+                    *c += step * (2.0 * rng.next_f64() - 1.0);
+                }
+            }
+            let moved = index.moved(&current, &config).unwrap();
+            check_index(&moved, &current);
+            let fresh = SeedIndex::build(&current, &config).unwrap();
+            assert_eq!(
+                moved.original, fresh.original,
+                "round {round}: internal order"
+            );
+            assert_eq!(moved.lists, fresh.lists, "round {round}: lists");
+            let n = current.len();
+            if round == 1 {
+                assert!(moved.reused < n, "a far jump must force searches");
+            } else {
+                assert!(
+                    moved.reused > n / 2,
+                    "round {round}: reused only {}",
+                    moved.reused
+                );
+            }
+            index = moved;
+        }
+        // Without spare neighbours, moving searches every list.
+        let plain = SeedIndex::build(&seeds, &RvdConfig::default()).unwrap();
+        let moved = plain.moved(&current, &RvdConfig::default()).unwrap();
+        check_index(&moved, &current);
+        assert_eq!(moved.reused, 0);
     }
 }

@@ -15,6 +15,7 @@ fn check(name: &str, mesh: &TriMesh, seeds: &[Point<3>]) {
         RvdConfig {
             neighbours: 1,
             seeds_per_leaf: 1,
+            spare_neighbours: 2,
         },
     ] {
         let rvd = RestrictedVoronoi::new(&surface, seeds, &config).unwrap();

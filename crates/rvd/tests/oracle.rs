@@ -182,6 +182,7 @@ fn oracle_3d() {
         let config = RvdConfig {
             neighbours: 2,
             seeds_per_leaf: 1,
+            spare_neighbours: 0,
         };
         check(
             &format!("{name}/3d/short-lists"),
