@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
+use meniscus_cvt::Dimension;
 use meniscus_io::gltf::write_frame_glb;
 use meniscus_io::{FrameInfo, GltfConfig, GltfSequenceWriter};
 use meniscus_mesh::TriMesh;
@@ -62,13 +63,19 @@ pub struct MetricsRow {
     /// The sampling's shortest target edge, relative to the reference length (NaN when the
     /// step did not remesh).
     pub min_size_factor: f64,
+    /// Remeshing attempts the step refused or failed before the kept one
+    /// ([`meniscus_pipeline::RemeshRetry`]).
+    pub retries: usize,
+    /// The anisotropy factor `s` of the kept remeshing (0 for an isotropic one, NaN when the
+    /// step did not remesh): a retry of an anisotropic remeshing may weaken it.
+    pub anisotropy_factor: f64,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
 mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds,\
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
 t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
-remeshed_mean_radius_ratio,guard_rounds,min_size_factor";
+remeshed_mean_radius_ratio,guard_rounds,min_size_factor,retries,anisotropy_factor,t_acceptance,t_retried";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -93,6 +100,8 @@ impl MetricsRow {
             remeshed_mean_radius_ratio: f64::NAN,
             guard_rounds: 0,
             min_size_factor: f64::NAN,
+            retries: 0,
+            anisotropy_factor: f64::NAN,
         }
     }
 
@@ -130,6 +139,12 @@ impl MetricsRow {
                 .sampling
                 .as_ref()
                 .map_or(f64::NAN, |s| s.min_size_factor),
+            retries: report.retries.len(),
+            anisotropy_factor: match report.dimension {
+                None => f64::NAN,
+                Some(Dimension::Isotropic) => 0.0,
+                Some(Dimension::Anisotropic { factor }) => factor,
+            },
         }
     }
 
@@ -138,7 +153,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6}",
             self.step,
             self.time,
             self.vertices,
@@ -171,6 +186,10 @@ impl MetricsRow {
             self.remeshed_mean_radius_ratio,
             self.guard_rounds,
             self.min_size_factor,
+            self.retries,
+            self.anisotropy_factor,
+            self.timings.acceptance,
+            self.timings.retried,
         );
     }
 }

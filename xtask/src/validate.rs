@@ -192,7 +192,11 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
     let mut invariant_failures = Vec::new();
     let mut strip = Vec::new();
     let mut final_mesh = None;
+    // Kept apart from the simulation's own rows so that a run that fails still reports the
+    // steps it took.
+    let mut rows_so_far = Vec::new();
     let simulation = simulate(&scenario, &path, true, |mesh, row, last| {
+        rows_so_far.push(row.clone());
         if last {
             final_mesh = Some(mesh.clone());
         }
@@ -226,10 +230,12 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
     let simulation = match simulation {
         Ok(s) => s,
         Err(e) => {
+            write_metrics(&case_dir, &rows_so_far)?;
+            write_case_plots(&case_dir, &scenario, &rows_so_far)?;
             return Ok(Outcome {
                 name: case.name,
                 scenario,
-                rows: Vec::new(),
+                rows: rows_so_far,
                 checks: vec![Check {
                     what: format!("the run completes ({e})"),
                     passed: false,
@@ -491,8 +497,9 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
         );
         let _ = writeln!(
             md,
-            "| time per step (ms): advect, sampling, prepare, CVT, conformation, dual, volume, measure | {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2} |",
+            "| time per step (ms): advect, flux, sampling, prepare, CVT, conformation, dual, volume, measure, acceptance, retried attempts | {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2} |",
             1e3 * mean(&|r| r.timings.advect),
+            1e3 * mean(&|r| r.timings.flux),
             1e3 * mean(&|r| r.timings.sampling),
             1e3 * mean(&|r| r.timings.prepare),
             1e3 * mean(&|r| r.timings.cvt),
@@ -500,6 +507,27 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
             1e3 * mean(&|r| r.timings.dual),
             1e3 * mean(&|r| r.timings.volume),
             1e3 * mean(&|r| r.timings.measure),
+            1e3 * mean(&|r| r.timings.acceptance),
+            1e3 * mean(&|r| r.timings.retried),
+        );
+        let retried_steps = o.rows.iter().filter(|r| r.retries > 0).count();
+        let weakened = o
+            .rows
+            .iter()
+            .filter(|r| r.anisotropy_factor.is_finite())
+            .map(|r| r.anisotropy_factor)
+            .fold(None, |low: Option<f64>, f| {
+                Some(low.map_or(f, |l| l.min(f)))
+            });
+        let _ = writeln!(
+            md,
+            "| remeshing retries: steps that retried, attempts refused, lowest anisotropy factor kept | {retried_steps}, {}, {} |",
+            o.rows.iter().map(|r| r.retries).sum::<usize>(),
+            weakened.map_or("-".to_string(), |f| if f == 0.0 {
+                "0 (an isotropic retry)".to_string()
+            } else {
+                format!("{f}")
+            })
         );
         let _ = writeln!(
             md,

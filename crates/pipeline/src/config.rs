@@ -72,6 +72,10 @@ pub struct RemeshingConfig {
     /// When to check the new surface's invariants (closed, oriented, manifold) beyond what
     /// the dual construction guarantees by itself (default: in debug builds).
     pub invariant_checks: InvariantChecks,
+    /// What a step does when its remeshing fails or its result is refused: more attempts
+    /// from other draws of the sampling (default: up to [`RemeshRetry::default`]'s three,
+    /// accepting any result free of self-intersections).
+    pub retry: RemeshRetry,
     /// A step whose sampling asks for more seeds than this fails with
     /// [`crate::TrackerError::TooManySeeds`] instead of exhausting memory (a time step far
     /// too large for the mesh doubles the sampling at every step). Default 4,000,000.
@@ -95,6 +99,7 @@ impl Default for RemeshingConfig {
             }),
             volume_target: VolumeTarget::default(),
             invariant_checks: InvariantChecks::DebugBuilds,
+            retry: RemeshRetry::default(),
             max_seeds: 4_000_000,
         }
     }
@@ -170,4 +175,83 @@ impl InvariantChecks {
             InvariantChecks::Always => true,
         }
     }
+}
+
+/// More attempts at a step's remeshing, each from another draw of the same sampling
+/// ([`crate::Samples::jittered`], its stream mixed from the step and the attempt, so a run
+/// is the same at every thread count).
+///
+/// The RCVT, the ball-property repair and the dual of a strongly curved or anisotropic
+/// surface can fail on one set of seeds and succeed on a nearby one: the repair can run away
+/// (violations growing from tens to hundreds) or leave a fold that the dual turns into
+/// intersecting triangles. An attempt fails when the dual is not a closed manifold
+/// ([`crate::RemeshError::Dual`]) or when the final surface (after the volume stage) is
+/// refused by [`RemeshRetry::accept`]; the step then remeshes the advected surface again,
+/// and fails only when every attempt did ([`crate::TrackerError::Remesh`] for the last dual
+/// failure, [`crate::TrackerError::Refused`] for the last refusal). A step whose first
+/// attempt succeeds is the same, bit for bit, as without retries.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RemeshRetry {
+    /// Attempts after the first (default 3; 0 makes a failed remeshing fail the step).
+    pub max_retries: usize,
+    /// How far each seed of a retry moves along the surface, as a fraction of an edge of the
+    /// advected surface (default 0.25; in `[0, 0.5]`, so that a midpoint's seed stays on its edge).
+    pub jitter: f64,
+    /// For an anisotropic remeshing, the factor by which each retry scales the anisotropy
+    /// factor `s` of the one before (default 0.5; 1 keeps it; finite and positive). The runaway repairs of the
+    /// anisotropic Enright run happen where `s` times the curvature is several units: the
+    /// lifted surface folds within a cell there.
+    pub anisotropy_per_retry: f64,
+    /// Whether the last retry of an anisotropic remeshing is isotropic (default true): the
+    /// isotropic RCVT of the same seeds met the ball property at once on every surface where
+    /// the anisotropic one ran away (Enright, steps 83 to ...).
+    pub isotropic_last_retry: bool,
+    /// What a final surface must satisfy to be kept.
+    pub accept: Acceptance,
+}
+
+impl Default for RemeshRetry {
+    fn default() -> Self {
+        Self {
+            max_retries: 3,
+            jitter: 0.25,
+            anisotropy_per_retry: 0.5,
+            isotropic_last_retry: true,
+            accept: Acceptance::default(),
+        }
+    }
+}
+
+/// The checks of a step's final surface that a remeshing attempt must pass (see
+/// [`RemeshRetry`]); a refused attempt is retried.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Acceptance {
+    /// Refuse a surface with intersecting or degenerate triangles
+    /// (`meniscus_topology::self_intersections`, exact predicates). Default on: the dual of
+    /// a conforming diagram is a manifold but may still fold through itself where the surface
+    /// bends within a cell, and the next step's sampling cannot undo that. Costs one BVH
+    /// query per triangle (see [`crate::PhaseTimings::acceptance`]).
+    pub self_intersections: SelfIntersectionCheck,
+    /// Refuse a surface with an angle below this, in degrees (default `None`: no bound).
+    pub min_angle_deg: Option<f64>,
+}
+
+impl Default for Acceptance {
+    fn default() -> Self {
+        Self {
+            self_intersections: SelfIntersectionCheck::Refuse,
+            min_angle_deg: None,
+        }
+    }
+}
+
+/// Whether a step checks its final surface for self-intersections.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SelfIntersectionCheck {
+    /// No check.
+    Skip,
+    /// Check, and refuse (retry) a surface that has any.
+    Refuse,
 }

@@ -6,7 +6,8 @@
 //! adaptively, remeshes it by restricted CVT (Lopez & Lévy 2012), restores its local volumes
 //! and its total volume (the previous one plus the field's flux over the step, [`flux`])
 //! and returns a [`StepReport`] (counts, volumes after each stage, quality, time per phase).
-//! [`remesh`] is the remeshing alone, for a surface at rest. Only this crate knows the order of
+//! A remeshing that fails, or whose surface intersects itself, is retried from another draw
+//! of the sampling ([`RemeshRetry`]) before the step gives up. [`remesh`] is the remeshing alone, for a surface at rest. Only this crate knows the order of
 //! the stages; it holds no global state, reads no files or environment and prints nothing.
 
 pub mod config;
@@ -17,7 +18,10 @@ mod report;
 pub mod sampling;
 mod tracker;
 
-pub use config::{InvariantChecks, RemeshingConfig, TrackerConfig, VolumeTarget};
+pub use config::{
+    Acceptance, InvariantChecks, RemeshRetry, RemeshingConfig, SelfIntersectionCheck,
+    TrackerConfig, VolumeTarget,
+};
 pub use flux::{
     FluxError, FluxReport, StepSurfaces, TimeRule, step_volume_change, surface_flux,
     triangle_volume_defects,
@@ -25,7 +29,7 @@ pub use flux::{
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;
 pub use remesh::{QualityGuard, RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};
-pub use report::{PhaseTimings, StageVolumes, StepReport};
+pub use report::{AttemptFailure, PhaseTimings, StageVolumes, StepReport};
 pub use sampling::{
     CurvatureSizing, EdgeBounds, Samples, SamplingError, SamplingReport, Sizing, SizingField,
     adaptive_samples,

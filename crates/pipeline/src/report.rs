@@ -1,6 +1,7 @@
 //! What one step reports: counts, volumes after each stage, the remeshing's figures, quality
 //! and the time of each phase.
 
+use meniscus_cvt::Dimension;
 use meniscus_mesh::quality::QualityReport;
 use meniscus_volume::VolumeReport;
 use serde::Serialize;
@@ -31,6 +32,12 @@ pub struct PhaseTimings {
     pub volume: f64,
     /// Invariant checks and measuring the result (volume, area, quality).
     pub measure: f64,
+    /// The acceptance checks of the kept attempt ([`crate::config::Acceptance`]: the
+    /// self-intersection test, the smallest angle).
+    pub acceptance: f64,
+    /// Every phase of the failed remeshing attempts (sampling draw, remeshing, volume stage,
+    /// acceptance checks), which the other phases leave out.
+    pub retried: f64,
 }
 
 impl PhaseTimings {
@@ -45,6 +52,8 @@ impl PhaseTimings {
             + self.flux
             + self.volume
             + self.measure
+            + self.acceptance
+            + self.retried
     }
 }
 
@@ -101,6 +110,58 @@ pub struct StepReport {
     pub remesh: Option<RemeshReport>,
     /// The local volume optimisation, when it ran.
     pub volume_optimisation: Option<VolumeReport>,
+    /// Why each failed remeshing attempt of the step failed, in order (empty when the first
+    /// attempt was kept; see [`crate::config::RemeshRetry`]).
+    pub retries: Vec<AttemptFailure>,
+    /// The CVT dimension of the kept remeshing attempt (a retry of an anisotropic one may
+    /// weaken it, [`crate::config::RemeshRetry`]), when the step remeshed.
+    pub dimension: Option<Dimension>,
     /// Wall time per phase.
     pub timings: PhaseTimings,
+}
+
+/// Why one remeshing attempt of a step was not kept.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum AttemptFailure {
+    /// The dual is not a closed manifold (the ball-property repair ran out of budget).
+    NonManifoldDual {
+        /// Violations the repair left.
+        remaining_violations: usize,
+        /// Repair rounds run.
+        repair_rounds: usize,
+    },
+    /// The final surface has self-intersections.
+    SelfIntersections {
+        /// Intersecting triangle pairs.
+        pairs: usize,
+        /// Degenerate triangles.
+        degenerate: usize,
+    },
+    /// The final surface has an angle below [`crate::config::Acceptance::min_angle_deg`].
+    SmallAngle {
+        /// Its smallest angle, in degrees.
+        min_angle_deg: f64,
+    },
+}
+
+impl std::fmt::Display for AttemptFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AttemptFailure::NonManifoldDual {
+                remaining_violations,
+                repair_rounds,
+            } => write!(
+                f,
+                "non-manifold dual ({remaining_violations} ball-property violation(s) left after \
+                 {repair_rounds} repair round(s))"
+            ),
+            AttemptFailure::SelfIntersections { pairs, degenerate } => write!(
+                f,
+                "{pairs} intersecting triangle pair(s) and {degenerate} degenerate triangle(s)"
+            ),
+            AttemptFailure::SmallAngle { min_angle_deg } => {
+                write!(f, "smallest angle {min_angle_deg:.3} deg")
+            }
+        }
+    }
 }

@@ -18,6 +18,7 @@ use std::collections::BinaryHeap;
 use std::fmt;
 
 use glam::DVec3;
+use meniscus_mesh::rng::SplitMix64;
 use meniscus_mesh::{Adjacency, MeshError, TriMesh};
 use serde::{Deserialize, Serialize};
 
@@ -248,6 +249,13 @@ pub enum SamplingError {
         /// The length given.
         reference: f64,
     },
+    /// [`Samples::jittered`] was given a surface other than the one sampled.
+    OtherSurface {
+        /// Vertices of the surface given.
+        vertices: usize,
+        /// Vertices of the surface sampled.
+        sampled: usize,
+    },
 }
 
 impl fmt::Display for SamplingError {
@@ -258,11 +266,24 @@ impl fmt::Display for SamplingError {
                 f,
                 "the reference edge length {reference} is not positive and finite"
             ),
+            SamplingError::OtherSurface { vertices, sampled } => write!(
+                f,
+                "a surface of {vertices} vertices given for samples of one with {sampled}"
+            ),
         }
     }
 }
 
 impl std::error::Error for SamplingError {}
+
+/// Where a seed of [`Samples`] comes from, for [`Samples::jittered`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SeedOrigin {
+    /// A kept vertex.
+    Vertex(u32),
+    /// The midpoint of an edge (of a long one, or of a collapsed short one).
+    Midpoint(u32, u32),
+}
 
 /// Seeds for the next remeshing and the sizing field they were drawn for.
 #[derive(Clone, Debug, PartialEq)]
@@ -273,6 +294,62 @@ pub struct Samples {
     pub sizes: SizingField,
     /// What the sampling did.
     pub report: SamplingReport,
+    /// The origin of each seed, in the order of `seeds`.
+    origins: Vec<SeedOrigin>,
+}
+
+impl Samples {
+    /// Another draw of the same sampling, for a remeshing retried after a failure: each seed
+    /// moved along the sampled `surface` by a random fraction in `[0, amplitude)` of an edge
+    /// (a vertex's seed towards one of its neighbours, chosen at random; a midpoint's seed
+    /// along its edge, either way), the fractions drawn from [`SplitMix64`] seeded with
+    /// `stream`. The seeds stay on the surface, on the same sheet however thin it is (a
+    /// jitter off the surface could be placed back onto the other side). `surface` must be
+    /// the surface these samples were drawn from; `amplitude` is clamped to `[0, 0.5]` so
+    /// that a midpoint's seed stays on its edge. Same `stream`, same seeds.
+    ///
+    /// Fails, as [`adaptive_samples`] does, when `surface` has no edge adjacency.
+    pub fn jittered(
+        &self,
+        surface: &TriMesh,
+        amplitude: f64,
+        stream: u64,
+    ) -> Result<Vec<DVec3>, SamplingError> {
+        if surface.vertex_count() != self.sizes.lengths.len() {
+            return Err(SamplingError::OtherSurface {
+                vertices: surface.vertex_count(),
+                sampled: self.sizes.lengths.len(),
+            });
+        }
+        let adjacency = Adjacency::try_new(surface).map_err(SamplingError::Mesh)?;
+        let amplitude = if amplitude.is_nan() {
+            0.0
+        } else {
+            amplitude.clamp(0.0, 0.5)
+        };
+        let positions = surface.positions();
+        let mut rng = SplitMix64::new(stream);
+        Ok(self
+            .seeds
+            .iter()
+            .zip(&self.origins)
+            .map(|(&seed, origin)| match *origin {
+                SeedOrigin::Vertex(v) => {
+                    let ring = adjacency.vertex_neighbors(v as usize);
+                    let pick = rng.next_u64();
+                    let fraction = amplitude * rng.next_f64();
+                    match ring.get((pick % ring.len().max(1) as u64) as usize) {
+                        Some(&u) => seed.lerp(positions[u as usize], fraction),
+                        None => seed,
+                    }
+                }
+                SeedOrigin::Midpoint(a, b) => {
+                    let shift = amplitude * (2.0 * rng.next_f64() - 1.0);
+                    seed + shift * (positions[b as usize] - positions[a as usize])
+                }
+            })
+            .collect())
+    }
 }
 
 /// The seeds for remeshing `surface` so that each edge's length stays in `bounds` times the
@@ -311,25 +388,30 @@ pub fn adaptive_samples(
                 report.collapsed_edges += 1;
                 removed[a as usize] = true;
                 removed[b as usize] = true;
-                midpoints.push((pa + pb) * 0.5);
+                midpoints.push(((pa + pb) * 0.5, SeedOrigin::Midpoint(a, b)));
             }
         } else if length > bounds.max_factor * h {
             report.long_edges += 1;
-            midpoints.push((pa + pb) * 0.5);
+            midpoints.push(((pa + pb) * 0.5, SeedOrigin::Midpoint(a, b)));
         }
     }
-    let mut seeds: Vec<DVec3> = positions
+    let (mut seeds, mut origins): (Vec<DVec3>, Vec<SeedOrigin>) = positions
         .iter()
         .zip(&removed)
-        .filter(|(_, gone)| !**gone)
-        .map(|(p, _)| *p)
-        .collect();
+        .enumerate()
+        .filter(|(_, (_, gone))| !**gone)
+        .map(|(v, (p, _))| (*p, SeedOrigin::Vertex(v as u32)))
+        .unzip();
     report.removed_vertices = positions.len() - seeds.len();
-    seeds.extend(midpoints);
+    for (p, origin) in midpoints {
+        seeds.push(p);
+        origins.push(origin);
+    }
     report.seeds = seeds.len();
     Ok(Samples {
         seeds,
         sizes,
         report,
+        origins,
     })
 }

@@ -2,19 +2,24 @@
 //! remesh (CVT, ball-property repair, dual), compute the volume target from the field's flux,
 //! optimise local volumes and meet the target, measure.
 
+use std::borrow::Cow;
 use std::fmt;
 use std::time::Instant;
 
 use glam::DVec3;
-use meniscus_cvt::Density;
+use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
-use meniscus_mesh::quality::QualityReport;
+use meniscus_mesh::quality::{QualityReport, angles_deg};
 use meniscus_mesh::{MeshError, Openness, TriMesh};
-use meniscus_volume::{VolumeError, optimise_volume, optimise_volume_with_sources};
+use meniscus_topology::self_intersections;
+use meniscus_volume::{
+    VolumeConfig, VolumeError, VolumeReport, optimise_volume, optimise_volume_with_sources,
+};
 
+use crate::config::{Acceptance, RemeshRetry, SelfIntersectionCheck};
 use crate::flux::{FluxError, StepSurfaces, TimeRule, step_volume_change, triangle_volume_defects};
-use crate::remesh::{RemeshError, remesh};
-use crate::report::StageVolumes;
+use crate::remesh::{RemeshConfig, RemeshError, RemeshReport, remesh};
+use crate::report::{AttemptFailure, StageVolumes};
 use crate::sampling::{SamplingError, adaptive_samples};
 use crate::{PhaseTimings, StepReport, TrackerConfig, VolumeTarget};
 
@@ -96,6 +101,15 @@ pub enum TrackerError {
         /// Why.
         error: VolumeError,
     },
+    /// Every remeshing attempt of step `step` was refused by
+    /// [`crate::config::Acceptance`]; this is why the last one was (the step's report would
+    /// have listed the others).
+    Refused {
+        /// The step being taken.
+        step: u64,
+        /// Why the last attempt was refused.
+        failure: AttemptFailure,
+    },
     /// The surface after step `step` broke an invariant (checked per
     /// [`crate::config::InvariantChecks`]).
     BrokenInvariant {
@@ -145,6 +159,10 @@ impl fmt::Display for TrackerError {
             TrackerError::Volume { step, error } => {
                 write!(f, "step {step}: volume optimisation: {error}")
             }
+            TrackerError::Refused { step, failure } => write!(
+                f,
+                "step {step}: every remeshing attempt refused; the last for {failure}"
+            ),
             TrackerError::BrokenInvariant { step, error } => {
                 write!(f, "after step {step}: {error}")
             }
@@ -194,6 +212,19 @@ impl FrontTracker {
                     _ => ("remeshing.sizing.gradation", "finite and > 0"),
                 };
                 return Err(TrackerError::InvalidConfig { field, expected });
+            }
+            let retry = remeshing.retry;
+            if !(retry.jitter >= 0.0 && retry.jitter <= 0.5) {
+                return Err(TrackerError::InvalidConfig {
+                    field: "remeshing.retry.jitter",
+                    expected: "in [0, 0.5]",
+                });
+            }
+            if !(retry.anisotropy_per_retry > 0.0 && retry.anisotropy_per_retry.is_finite()) {
+                return Err(TrackerError::InvalidConfig {
+                    field: "remeshing.retry.anisotropy_per_retry",
+                    expected: "finite and > 0",
+                });
             }
             if remeshing.remesh.cvt.density != Density::Uniform {
                 return Err(TrackerError::InvalidConfig {
@@ -311,13 +342,10 @@ impl FrontTracker {
         let flux_target = flux.as_ref().map(|f| volume_before + f.change);
 
         let mut sampling = None;
-        let mut remesh_report = None;
-        let mut volume_report = None;
-        let mut volume_remeshed = volume_advected;
-        let mut quality_remeshed = None;
-        let mut target = None;
-        let next = match &self.config.remeshing {
-            None => advected,
+        let mut retries = Vec::new();
+        let mut dimension = None;
+        let (next, kept) = match &self.config.remeshing {
+            None => (advected, None),
             Some(config) => {
                 let started = Instant::now();
                 let samples = adaptive_samples(
@@ -336,59 +364,80 @@ impl FrontTracker {
                 }
                 sampling = Some(samples.report);
                 let remesh_config = if samples.sizes.is_uniform() {
-                    std::borrow::Cow::Borrowed(&config.remesh)
+                    Cow::Borrowed(&config.remesh)
                 } else {
                     let mut c = config.remesh.clone();
                     c.cvt.density = Density::PerVertex(samples.sizes.density());
-                    std::borrow::Cow::Owned(c)
+                    Cow::Owned(c)
                 };
                 timings.sampling = started.elapsed().as_secs_f64();
 
-                let remeshed = remesh(&advected, &samples.seeds, &remesh_config)
-                    .map_err(|error| TrackerError::Remesh { step, error })?;
-                timings.prepare = remeshed.report.timings.prepare;
-                timings.cvt = remeshed.report.timings.cvt;
-                timings.conformation = remeshed.report.timings.conformation;
-                timings.dual = remeshed.report.timings.dual;
-                let started = Instant::now();
-                volume_remeshed = remeshed.mesh.signed_volume();
-                quality_remeshed = Some(QualityReport::of(&remeshed.mesh));
-                remesh_report = Some(remeshed.report);
-                timings.measure += started.elapsed().as_secs_f64();
-
-                match &config.volume {
-                    None => remeshed.mesh,
-                    Some(volume_config) => {
-                        let started = Instant::now();
-                        let mut volume_config = volume_config.clone();
-                        if flux_target.is_some() {
-                            volume_config.target_volume = flux_target;
+                let inputs = AttemptInputs {
+                    advected: &advected,
+                    remesh: &remesh_config,
+                    volume: config.volume.as_ref(),
+                    defects: defects.as_deref(),
+                    flux_target,
+                    accept: &config.retry.accept,
+                    step,
+                };
+                let mut attempt = 0;
+                let (mesh, done) = loop {
+                    let started = Instant::now();
+                    let seeds = if attempt == 0 {
+                        Cow::Borrowed(&samples.seeds)
+                    } else {
+                        Cow::Owned(
+                            samples
+                                .jittered(
+                                    &advected,
+                                    config.retry.jitter,
+                                    retry_stream(step, attempt),
+                                )
+                                .map_err(|error| TrackerError::Sampling { step, error })?,
+                        )
+                    };
+                    let attempt_config = retry_config(&remesh_config, &config.retry, attempt);
+                    let inputs = AttemptInputs {
+                        remesh: &attempt_config,
+                        ..inputs
+                    };
+                    let outcome = run_attempt(&inputs, &seeds)?;
+                    match outcome {
+                        Ok((mesh, done)) => {
+                            timings.prepare = done.remesh.timings.prepare;
+                            timings.cvt = done.remesh.timings.cvt;
+                            timings.conformation = done.remesh.timings.conformation;
+                            timings.dual = done.remesh.timings.dual;
+                            timings.volume = done.volume_seconds;
+                            timings.measure += done.measure_seconds;
+                            timings.acceptance = done.acceptance_seconds;
+                            dimension = Some(attempt_config.cvt.dimension);
+                            break (mesh, done);
                         }
-                        target = volume_config.target_volume;
-                        let (optimised, report) = match &defects {
-                            None => optimise_volume(
-                                &remeshed.mesh,
-                                &advected,
-                                &remeshed.seeds,
-                                &volume_config,
-                            ),
-                            Some(defects) => optimise_volume_with_sources(
-                                &remeshed.mesh,
-                                &advected,
-                                &remeshed.seeds,
-                                defects,
-                                &volume_config,
-                            ),
+                        Err((failure, error)) => {
+                            timings.retried += started.elapsed().as_secs_f64();
+                            retries.push(failure);
+                            if attempt >= config.retry.max_retries {
+                                return Err(error);
+                            }
+                            attempt += 1;
                         }
-                        .map_err(|error| TrackerError::Volume { step, error })?;
-                        timings.volume = started.elapsed().as_secs_f64();
-                        volume_report = Some(report);
-                        optimised
                     }
-                }
+                };
+                (mesh, Some(done))
             }
         };
-
+        let (volume_remeshed, quality_remeshed, remesh_report, volume_report, target) = match kept {
+            None => (volume_advected, None, None, None, None),
+            Some(done) => (
+                done.volume_remeshed,
+                Some(done.quality_remeshed),
+                Some(done.remesh),
+                done.volume_report,
+                done.target,
+            ),
+        };
         let started_measure = Instant::now();
         let check = self
             .config
@@ -425,6 +474,8 @@ impl FrontTracker {
             sampling,
             remesh: remesh_report,
             volume_optimisation: volume_report,
+            retries,
+            dimension,
             timings,
         };
         self.surface = next;
@@ -452,5 +503,238 @@ impl FrontTracker {
             },
         })?;
         Ok(positions)
+    }
+}
+
+/// The stream of the sampling draw of retry `attempt` (1, 2, ...) of step `step`: the two
+/// mixed so that no two (step, attempt) pairs of a run share a stream.
+fn retry_stream(step: u64, attempt: usize) -> u64 {
+    step.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (attempt as u64)
+}
+
+/// The remeshing configuration of attempt `attempt` (0 the first): `base` itself, or for a
+/// retry of an anisotropic remeshing its factor scaled per [`RemeshRetry`].
+fn retry_config<'a>(
+    base: &'a RemeshConfig,
+    retry: &RemeshRetry,
+    attempt: usize,
+) -> Cow<'a, RemeshConfig> {
+    let Dimension::Anisotropic { factor } = base.cvt.dimension else {
+        return Cow::Borrowed(base);
+    };
+    if attempt == 0 {
+        return Cow::Borrowed(base);
+    }
+    let mut config = base.clone();
+    config.cvt.dimension = if retry.isotropic_last_retry && attempt == retry.max_retries {
+        Dimension::Isotropic
+    } else {
+        let exponent = i32::try_from(attempt).unwrap_or(i32::MAX);
+        Dimension::Anisotropic {
+            factor: factor * retry.anisotropy_per_retry.powi(exponent),
+        }
+    };
+    Cow::Owned(config)
+}
+
+/// What every remeshing attempt of one step shares.
+#[derive(Clone, Copy)]
+struct AttemptInputs<'a> {
+    advected: &'a TriMesh,
+    remesh: &'a RemeshConfig,
+    volume: Option<&'a VolumeConfig>,
+    defects: Option<&'a [f64]>,
+    flux_target: Option<f64>,
+    accept: &'a Acceptance,
+    step: u64,
+}
+
+/// What a kept attempt leaves for the step's report (the mesh apart).
+struct KeptAttempt {
+    remesh: RemeshReport,
+    volume_remeshed: f64,
+    quality_remeshed: QualityReport,
+    volume_report: Option<VolumeReport>,
+    target: Option<f64>,
+    volume_seconds: f64,
+    measure_seconds: f64,
+    acceptance_seconds: f64,
+}
+
+/// An attempt that failed in a way another draw of the seeds may avoid: why (for the
+/// report), and the step's error should it be the last attempt.
+type Retryable = (AttemptFailure, TrackerError);
+
+/// One remeshing attempt from `seeds`: remesh, volume stage, acceptance checks. The outer
+/// error fails the step at once; the inner one allows a retry.
+fn run_attempt(
+    inputs: &AttemptInputs<'_>,
+    seeds: &[DVec3],
+) -> Result<Result<(TriMesh, KeptAttempt), Retryable>, TrackerError> {
+    let step = inputs.step;
+    let remeshed = match remesh(inputs.advected, seeds, inputs.remesh) {
+        Ok(r) => r,
+        Err(RemeshError::Dual {
+            error,
+            conformation,
+        }) => {
+            let failure = AttemptFailure::NonManifoldDual {
+                remaining_violations: conformation.remaining.total(),
+                repair_rounds: conformation.rounds.len(),
+            };
+            let error = RemeshError::Dual {
+                error,
+                conformation,
+            };
+            return Ok(Err((failure, TrackerError::Remesh { step, error })));
+        }
+        Err(error) => return Err(TrackerError::Remesh { step, error }),
+    };
+    let started = Instant::now();
+    let volume_remeshed = remeshed.mesh.signed_volume();
+    let quality_remeshed = QualityReport::of(&remeshed.mesh);
+    let measure_seconds = started.elapsed().as_secs_f64();
+
+    let started = Instant::now();
+    let (mesh, volume_report, target) = match inputs.volume {
+        None => (remeshed.mesh, None, None),
+        Some(volume_config) => {
+            let mut volume_config = volume_config.clone();
+            if inputs.flux_target.is_some() {
+                volume_config.target_volume = inputs.flux_target;
+            }
+            let (optimised, report) = match inputs.defects {
+                None => optimise_volume(
+                    &remeshed.mesh,
+                    inputs.advected,
+                    &remeshed.seeds,
+                    &volume_config,
+                ),
+                Some(defects) => optimise_volume_with_sources(
+                    &remeshed.mesh,
+                    inputs.advected,
+                    &remeshed.seeds,
+                    defects,
+                    &volume_config,
+                ),
+            }
+            .map_err(|error| TrackerError::Volume { step, error })?;
+            (optimised, Some(report), volume_config.target_volume)
+        }
+    };
+    let volume_seconds = started.elapsed().as_secs_f64();
+
+    let started = Instant::now();
+    let refusal = refusal(&mesh, inputs.accept);
+    let acceptance_seconds = started.elapsed().as_secs_f64();
+    if let Some(failure) = refusal {
+        let error = TrackerError::Refused {
+            step,
+            failure: failure.clone(),
+        };
+        return Ok(Err((failure, error)));
+    }
+    Ok(Ok((
+        mesh,
+        KeptAttempt {
+            remesh: remeshed.report,
+            volume_remeshed,
+            quality_remeshed,
+            volume_report,
+            target,
+            volume_seconds,
+            measure_seconds,
+            acceptance_seconds,
+        },
+    )))
+}
+
+/// Why `accept` refuses `mesh`, if it does (self-intersections first).
+fn refusal(mesh: &TriMesh, accept: &Acceptance) -> Option<AttemptFailure> {
+    if accept.self_intersections == SelfIntersectionCheck::Refuse {
+        let found = self_intersections(mesh);
+        if !found.is_clean() {
+            return Some(AttemptFailure::SelfIntersections {
+                pairs: found.pairs.len(),
+                degenerate: found.degenerate.len(),
+            });
+        }
+    }
+    if let Some(bound) = accept.min_angle_deg {
+        let min_angle_deg = (0..mesh.triangle_count())
+            .flat_map(|t| angles_deg(mesh.triangle_corners(t)))
+            .fold(f64::INFINITY, f64::min);
+        // NaN angles (degenerate triangles) are refused too.
+        if min_angle_deg.is_nan() || min_angle_deg < bound {
+            return Some(AttemptFailure::SmallAngle { min_angle_deg });
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use meniscus_mesh::generators::icosphere;
+
+    /// Retries of an anisotropic remeshing halve the factor, the last one is isotropic; an
+    /// isotropic remeshing is retried as it is.
+    #[test]
+    fn retries_weaken_the_anisotropy_then_drop_it() {
+        let mut base = RemeshConfig::default();
+        let retry = RemeshRetry::default();
+        let dimensions = |base: &RemeshConfig| -> Vec<Dimension> {
+            (0..=retry.max_retries)
+                .map(|attempt| retry_config(base, &retry, attempt).cvt.dimension)
+                .collect()
+        };
+        assert_eq!(dimensions(&base), vec![Dimension::Isotropic; 4]);
+        base.cvt.dimension = Dimension::Anisotropic { factor: 0.04 };
+        let factor = |f| Dimension::Anisotropic { factor: f };
+        assert_eq!(
+            dimensions(&base),
+            vec![
+                factor(0.04),
+                factor(0.02),
+                factor(0.01),
+                Dimension::Isotropic
+            ]
+        );
+        let keep = RemeshRetry {
+            anisotropy_per_retry: 1.0,
+            isotropic_last_retry: false,
+            ..retry
+        };
+        assert!((0..4).all(|a| retry_config(&base, &keep, a).cvt.dimension == factor(0.04)));
+    }
+
+    /// Two overlapping spheres as one soup intersect: refused under the check with as many
+    /// pairs as the check finds, accepted without it; one sphere is accepted.
+    #[test]
+    fn intersecting_surfaces_are_refused() {
+        let a = icosphere(DVec3::ZERO, 1.0, 4);
+        let b = icosphere(DVec3::new(0.5, 0.0, 0.0), 1.0, 4);
+        let mut positions = a.positions().to_vec();
+        let offset = positions.len() as u32;
+        positions.extend_from_slice(b.positions());
+        let mut triangles = a.triangles().to_vec();
+        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
+        let soup = TriMesh::new_unchecked(positions, triangles);
+        let check = Acceptance::default();
+        let pairs = self_intersections(&soup).pairs.len();
+        assert!(pairs > 0);
+        assert_eq!(
+            refusal(&soup, &check),
+            Some(AttemptFailure::SelfIntersections {
+                pairs,
+                degenerate: 0
+            })
+        );
+        let skip = Acceptance {
+            self_intersections: SelfIntersectionCheck::Skip,
+            ..check
+        };
+        assert_eq!(refusal(&soup, &skip), None);
+        assert_eq!(refusal(&a, &check), None);
     }
 }

@@ -1,0 +1,225 @@
+//! Remeshing retries: the jittered draws of a sampling, and a step that refuses its first
+//! attempts, retries and either keeps a later one or fails naming the step.
+
+use glam::DVec3;
+use meniscus_fields::{RigidRotationConfig, RigidRotationField};
+use meniscus_mesh::generators::icosphere;
+use meniscus_mesh::{Adjacency, TriMesh};
+use meniscus_pipeline::{
+    AttemptFailure, EdgeBounds, FrontTracker, RemeshingConfig, SamplingError,
+    SelfIntersectionCheck, Sizing, StepReport, TrackerConfig, TrackerError, adaptive_samples,
+};
+
+fn sphere() -> TriMesh {
+    icosphere(DVec3::splat(0.5), 0.2, 8)
+}
+
+/// The sphere squashed to 0.3 of its radius across x: its first remeshing has a smaller
+/// smallest angle than a jittered one (30.3 against 34.2 degrees).
+fn ellipsoid() -> TriMesh {
+    let mut mesh = sphere();
+    let center = DVec3::splat(0.5);
+    for p in mesh.positions_mut() {
+        *p = center + (*p - center) * DVec3::new(1.0, 0.3, 0.3);
+    }
+    mesh
+}
+
+/// Whether `q` lies on the segment `[a, b]`, at a fraction below `limit` of it from `a`.
+fn on_segment_near(q: DVec3, a: DVec3, b: DVec3, limit: f64) -> bool {
+    let length = a.distance(b);
+    let along = (q - a).dot(b - a) / length;
+    let off = (q - a - (b - a) * (along / length)).length();
+    off <= 1e-12 * length && along >= 0.0 && along < limit * length
+}
+
+/// With no short edge, the seeds are the vertices in order and then the midpoints of the long
+/// edges in edge order: each jittered vertex seed lies on one of its edges, less than the
+/// amplitude along it, and each midpoint seed on its own edge, less than the amplitude from
+/// the midpoint (in units of the edge). Same stream, same seeds; amplitude 0, the sampling.
+#[test]
+fn jittered_seeds_stay_on_their_edges_and_follow_their_stream() {
+    let mesh = sphere();
+    let adjacency = Adjacency::try_new(&mesh).expect("adjacency");
+    let bounds = EdgeBounds {
+        min_factor: 0.0,
+        max_factor: 1.0,
+    };
+    let reference = mesh.mean_edge_length();
+    let samples = adaptive_samples(&mesh, reference, &Sizing::Uniform, bounds).expect("sample");
+    let positions = mesh.positions();
+    let long: Vec<[u32; 2]> = adjacency
+        .edges()
+        .iter()
+        .copied()
+        .filter(|&[a, b]| positions[a as usize].distance(positions[b as usize]) > reference)
+        .collect();
+    assert!(!long.is_empty() && long.len() < adjacency.edges().len());
+    assert_eq!(samples.seeds.len(), positions.len() + long.len());
+
+    let amplitude = 0.25;
+    let jittered = samples.jittered(&mesh, amplitude, 7).expect("jitter");
+    assert_eq!(jittered.len(), samples.seeds.len());
+    for (v, &q) in jittered[..positions.len()].iter().enumerate() {
+        let p = positions[v];
+        assert!(
+            adjacency
+                .vertex_neighbors(v)
+                .iter()
+                .any(|&u| on_segment_near(q, p, positions[u as usize], amplitude)),
+            "vertex {v}: {q} left its edges"
+        );
+    }
+    for (&q, &[a, b]) in jittered[positions.len()..].iter().zip(&long) {
+        let (pa, pb) = (positions[a as usize], positions[b as usize]);
+        let mid = 0.5 * (pa + pb);
+        let towards = if (q - mid).dot(pb - pa) >= 0.0 {
+            pb
+        } else {
+            pa
+        };
+        assert!(
+            on_segment_near(q, mid, towards, 2.0 * amplitude),
+            "midpoint of {a}-{b}: {q} left its edge"
+        );
+    }
+    let moved = jittered
+        .iter()
+        .zip(&samples.seeds)
+        .filter(|(q, p)| q != p)
+        .count();
+    assert!(moved > samples.seeds.len() * 9 / 10, "{moved} seeds moved");
+
+    assert_eq!(
+        samples.jittered(&mesh, amplitude, 7).expect("jitter"),
+        jittered
+    );
+    assert_ne!(
+        samples.jittered(&mesh, amplitude, 8).expect("jitter"),
+        jittered
+    );
+    assert_eq!(
+        samples.jittered(&mesh, 0.0, 7).expect("jitter"),
+        samples.seeds
+    );
+    assert!(matches!(
+        samples.jittered(&icosphere(DVec3::ZERO, 1.0, 4), amplitude, 7),
+        Err(SamplingError::OtherSurface { .. })
+    ));
+}
+
+/// The default tracking configuration with its retry settings replaced.
+fn config_with(edit: impl FnOnce(&mut RemeshingConfig)) -> TrackerConfig {
+    let mut remeshing = RemeshingConfig::default();
+    edit(&mut remeshing);
+    TrackerConfig {
+        remeshing: Some(remeshing),
+        ..TrackerConfig::default()
+    }
+}
+
+fn first_step(
+    surface: TriMesh,
+    config: TrackerConfig,
+) -> (FrontTracker, Result<StepReport, TrackerError>) {
+    let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
+    let mut tracker = FrontTracker::new(surface, config).expect("tracker");
+    let report = tracker.step(&field, 0.0, 0.01);
+    (tracker, report)
+}
+
+/// A step whose first attempt is accepted is the same, bit for bit, with retries and the
+/// self-intersection check on (the default) as with both off.
+#[test]
+fn accepted_first_attempts_do_not_depend_on_the_retry_settings() {
+    let (with, report) = first_step(sphere(), TrackerConfig::default());
+    let report = report.expect("step");
+    assert!(report.retries.is_empty());
+    let (without, _) = first_step(
+        sphere(),
+        config_with(|r| {
+            r.retry.max_retries = 0;
+            r.retry.accept.self_intersections = SelfIntersectionCheck::Skip;
+        }),
+    );
+    assert_eq!(with.surface().positions(), without.surface().positions());
+    assert_eq!(with.surface().triangles(), without.surface().triangles());
+}
+
+/// A smallest-angle bound no dual meets refuses every attempt: the step fails after
+/// `1 + max_retries` of them, naming the step and the last refusal, and leaves the surface
+/// as it was. A bound between the first attempt's smallest angle and a later one's makes the
+/// step keep that later attempt, reporting the refusals before it.
+#[test]
+fn refused_attempts_are_retried_until_one_is_accepted() {
+    let bound = |b: f64| {
+        config_with(move |r| {
+            r.retry.max_retries = 3;
+            r.retry.accept.min_angle_deg = Some(b);
+        })
+    };
+    let (tracker, failed) = first_step(ellipsoid(), bound(89.0));
+    let Err(TrackerError::Refused {
+        step: 1,
+        failure: AttemptFailure::SmallAngle {
+            min_angle_deg: last,
+        },
+    }) = failed
+    else {
+        panic!("expected a refusal of step 1, got {failed:?}");
+    };
+    assert_eq!(tracker.surface().positions(), ellipsoid().positions());
+    assert_eq!(tracker.steps_taken(), 0);
+
+    // With no bound, attempt 0 is kept.
+    let (_, free) = first_step(ellipsoid(), TrackerConfig::default());
+    let first = free.expect("step").quality.min_angle_deg;
+    assert!(first < 89.0 && last < 89.0);
+    let (_, kept) = first_step(ellipsoid(), bound(first + 1e-9));
+    let kept = kept.expect("a retry meets the bound");
+    assert!(!kept.retries.is_empty() && kept.retries.len() <= 3);
+    assert_eq!(
+        kept.retries[0],
+        AttemptFailure::SmallAngle {
+            min_angle_deg: first
+        }
+    );
+    for failure in &kept.retries {
+        let AttemptFailure::SmallAngle { min_angle_deg } = failure else {
+            panic!("unexpected failure {failure:?}");
+        };
+        assert!(*min_angle_deg <= first + 1e-9);
+    }
+    assert!(kept.quality.min_angle_deg >= first + 1e-9);
+    assert!(kept.timings.retried > 0.0);
+}
+
+/// Out-of-range retry settings are refused, naming the field.
+#[test]
+fn retry_settings_are_checked_and_read_from_ron() {
+    let invalid =
+        |edit: fn(&mut RemeshingConfig)| match FrontTracker::new(sphere(), config_with(edit)) {
+            Err(TrackerError::InvalidConfig { field, .. }) => field,
+            other => panic!("expected a configuration error, got {other:?}"),
+        };
+    assert_eq!(invalid(|r| r.retry.jitter = 0.6), "remeshing.retry.jitter");
+    assert_eq!(
+        invalid(|r| r.retry.jitter = f64::NAN),
+        "remeshing.retry.jitter"
+    );
+    assert_eq!(
+        invalid(|r| r.retry.anisotropy_per_retry = 0.0),
+        "remeshing.retry.anisotropy_per_retry"
+    );
+    let read: RemeshingConfig = ron::from_str(
+        "(retry: (max_retries: 1, accept: (self_intersections: Skip, min_angle_deg: Some(10.0))))",
+    )
+    .expect("ron");
+    assert_eq!(read.retry.max_retries, 1);
+    assert_eq!(read.retry.jitter, RemeshingConfig::default().retry.jitter);
+    assert_eq!(
+        read.retry.accept.self_intersections,
+        SelfIntersectionCheck::Skip
+    );
+    assert!(ron::from_str::<RemeshingConfig>("(retry: (retries: 1))").is_err());
+}
