@@ -16,6 +16,7 @@ use glam::DVec3;
 use meniscus_cvt::Dimension;
 use meniscus_mesh::generators::icosphere_with_edge;
 use meniscus_mesh::{Openness, TriMesh};
+use meniscus_pipeline::Sizing;
 use meniscus_pipeline::measure::hausdorff_distance;
 use meniscus_topology::self_intersections;
 
@@ -44,7 +45,9 @@ enum Variant {
     /// Anisotropic CVT (6-D, s = 0.04 × the bounding-box diagonal), without the quality
     /// guard: its smallest-angle target is an isotropic one (anisotropic triangles are meant
     /// to be long and thin along the low curvature), so it would spend all its rounds on every
-    /// step from the first strongly curved one.
+    /// step from the first strongly curved one. Uniform sizing: the sampling measures edges in
+    /// the lifted space (`EdgeMetric::Lifted`), which already shortens them across bends only;
+    /// the curvature sizing would shorten them along the bends too and undo the anisotropy.
     Anisotropic,
 }
 
@@ -328,6 +331,7 @@ fn apply_variant(scenario: &mut Scenario, variant: Variant) -> Result<(), String
         (Variant::Anisotropic, Some(r)) => {
             r.remesh.cvt.dimension = Dimension::Anisotropic { factor: 0.04 };
             r.remesh.quality_guard = None;
+            r.sizing = Sizing::Uniform;
         }
         (_, None) => return Err(format!("{}: the variant needs remeshing on", scenario.name)),
     }

@@ -203,10 +203,13 @@ pub struct RemeshRetry {
     /// anisotropic Enright run happen where `s` times the curvature is several units: the
     /// lifted surface folds within a cell there.
     pub anisotropy_per_retry: f64,
-    /// Whether the last retry of an anisotropic remeshing is isotropic (default true): the
-    /// isotropic RCVT of the same seeds met the ball property at once on every surface where
-    /// the anisotropic one ran away (Enright, steps 83 to ...).
-    pub isotropic_last_retry: bool,
+    /// For an anisotropic remeshing, the sizing of an isotropic last retry (default
+    /// `Some(Sizing::default())`, the curvature sizing; `None` keeps the last retry
+    /// anisotropic): the advected surface is sampled anew with it, edges measured in space,
+    /// and remeshed isotropically with its density, the step an isotropic run would take.
+    /// An anisotropic sampling is sparse along the bends, where an isotropic RCVT of the same
+    /// seeds cannot meet the ball property (the anisotropic Enright run at step 115).
+    pub isotropic_fallback: Option<Sizing>,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,
 }
@@ -217,7 +220,7 @@ impl Default for RemeshRetry {
             max_retries: 3,
             jitter: 0.25,
             anisotropy_per_retry: 0.5,
-            isotropic_last_retry: true,
+            isotropic_fallback: Some(Sizing::default()),
             accept: Acceptance::default(),
         }
     }

@@ -31,7 +31,7 @@ pub use meniscus_mesh::TriMesh;
 pub use remesh::{QualityGuard, RemeshConfig, RemeshError, RemeshReport, Remeshed, remesh};
 pub use report::{AttemptFailure, PhaseTimings, StageVolumes, StepReport};
 pub use sampling::{
-    CurvatureSizing, EdgeBounds, Samples, SamplingError, SamplingReport, Sizing, SizingField,
-    adaptive_samples,
+    CurvatureSizing, EdgeBounds, EdgeMetric, Samples, SamplingError, SamplingReport, Sizing,
+    SizingField, adaptive_samples,
 };
 pub use tracker::{FrontTracker, TrackerError};

@@ -12,6 +12,13 @@
 //! edges, clamped to `[min_factor, 1] ×` the reference and graded so that it grows by at most
 //! `gradation` per unit of distance. The same field gives the CVT its density
 //! `ρ = (reference / h)⁴` (cells of a density CVT scale like `ρ^(-1/4)`).
+//!
+//! Edges are measured by an [`EdgeMetric`]: their length in space, or, for an anisotropic
+//! remeshing, in the lifted space of its CVT, `√(|Δx|² + s²|Δn|²)` (`n` the unit vertex
+//! normals): an edge across a strong bend is long there and gets split, one along a flat
+//! direction keeps its length, so the seeds follow the anisotropy the CVT gives their cells
+//! instead of undoing it (with [`Sizing::Uniform`], since the lifting already adapts to the
+//! curvature).
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -39,6 +46,20 @@ impl Default for EdgeBounds {
             max_factor: 1.5,
         }
     }
+}
+
+/// How the sampling measures an edge's length.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EdgeMetric {
+    /// The distance between its end points.
+    Euclidean,
+    /// The distance between its end points lifted to `(x, scale · n)`, `n` the unit
+    /// area-weighted vertex normal (the lifting of an anisotropic CVT, `scale` its `s`, a
+    /// length; finite and at least 0, else treated as 0).
+    Lifted {
+        /// `s`, a length.
+        scale: f64,
+    },
 }
 
 /// How the target edge length `h` varies over the surface.
@@ -352,14 +373,15 @@ impl Samples {
     }
 }
 
-/// The seeds for remeshing `surface` so that each edge's length stays in `bounds` times the
-/// smaller target length of its end points, the targets following `sizing` around the
-/// `reference` length.
+/// The seeds for remeshing `surface` so that each edge's length (measured by `metric`)
+/// stays in `bounds` times the smaller target length of its end points, the targets
+/// following `sizing` around the `reference` length.
 pub fn adaptive_samples(
     surface: &TriMesh,
     reference: f64,
     sizing: &Sizing,
     bounds: EdgeBounds,
+    metric: EdgeMetric,
 ) -> Result<Samples, SamplingError> {
     if !(reference.is_finite() && reference > 0.0) {
         return Err(SamplingError::BadReference { reference });
@@ -374,10 +396,33 @@ pub fn adaptive_samples(
         min_size_factor: sizes.lengths.iter().copied().fold(reference, f64::min) / reference,
         ..SamplingReport::default()
     };
+    // The lifted normals, when the metric has them.
+    let lifted_normals: Option<Vec<DVec3>> = match metric {
+        EdgeMetric::Euclidean => None,
+        EdgeMetric::Lifted { scale } => {
+            let scale = if scale.is_finite() {
+                scale.max(0.0)
+            } else {
+                0.0
+            };
+            Some(
+                surface
+                    .vertex_normals()
+                    .into_iter()
+                    .map(|n| n * scale)
+                    .collect(),
+            )
+        }
+    };
     for &[a, b] in adjacency.edges() {
         let (pa, pb) = (positions[a as usize], positions[b as usize]);
         let h = sizes.lengths[a as usize].min(sizes.lengths[b as usize]);
-        let length = pa.distance(pb);
+        let length = match &lifted_normals {
+            None => pa.distance(pb),
+            Some(n) => {
+                (pa.distance_squared(pb) + n[a as usize].distance_squared(n[b as usize])).sqrt()
+            }
+        };
         if length < bounds.min_factor * h {
             report.short_edges += 1;
             // A matching: an edge collapses only if neither end point went with an earlier

@@ -20,7 +20,7 @@ use crate::config::{Acceptance, RemeshRetry, SelfIntersectionCheck};
 use crate::flux::{FluxError, StepSurfaces, TimeRule, step_volume_change, triangle_volume_defects};
 use crate::remesh::{RemeshConfig, RemeshError, RemeshReport, remesh};
 use crate::report::{AttemptFailure, StageVolumes};
-use crate::sampling::{SamplingError, adaptive_samples};
+use crate::sampling::{EdgeMetric, SamplingError, Sizing, adaptive_samples};
 use crate::{PhaseTimings, StepReport, TrackerConfig, VolumeTarget};
 
 /// Why a tracker could not be built or a step could not be taken.
@@ -348,11 +348,21 @@ impl FrontTracker {
             None => (advected, None),
             Some(config) => {
                 let started = Instant::now();
+                // An anisotropic remeshing's seeds are spaced in its lifted space.
+                let metric = match config.remesh.cvt.dimension {
+                    Dimension::Isotropic => EdgeMetric::Euclidean,
+                    Dimension::Anisotropic { factor } => EdgeMetric::Lifted {
+                        scale: advected
+                            .bounding_box()
+                            .map_or(0.0, |(lo, hi)| factor * (hi - lo).length()),
+                    },
+                };
                 let samples = adaptive_samples(
                     &advected,
                     self.reference_edge,
                     &config.sizing,
                     config.edge_bounds,
+                    metric,
                 )
                 .map_err(|error| TrackerError::Sampling { step, error })?;
                 if samples.seeds.len() > config.max_seeds {
@@ -384,8 +394,33 @@ impl FrontTracker {
                 let mut attempt = 0;
                 let (mesh, done) = loop {
                     let started = Instant::now();
+                    let mut attempt_config = retry_config(&remesh_config, &config.retry, attempt);
                     let seeds = if attempt == 0 {
                         Cow::Borrowed(&samples.seeds)
+                    } else if let Some(sizing) =
+                        isotropic_fallback(&config.remesh, &config.retry, attempt)
+                    {
+                        let fresh = adaptive_samples(
+                            &advected,
+                            self.reference_edge,
+                            sizing,
+                            config.edge_bounds,
+                            EdgeMetric::Euclidean,
+                        )
+                        .map_err(|error| TrackerError::Sampling { step, error })?;
+                        if fresh.seeds.len() > config.max_seeds {
+                            return Err(TrackerError::TooManySeeds {
+                                step,
+                                seeds: fresh.seeds.len(),
+                                limit: config.max_seeds,
+                            });
+                        }
+                        attempt_config.to_mut().cvt.density = if fresh.sizes.is_uniform() {
+                            Density::Uniform
+                        } else {
+                            Density::PerVertex(fresh.sizes.density())
+                        };
+                        Cow::Owned(fresh.seeds)
                     } else {
                         Cow::Owned(
                             samples
@@ -397,7 +432,6 @@ impl FrontTracker {
                                 .map_err(|error| TrackerError::Sampling { step, error })?,
                         )
                     };
-                    let attempt_config = retry_config(&remesh_config, &config.retry, attempt);
                     let inputs = AttemptInputs {
                         remesh: &attempt_config,
                         ..inputs
@@ -512,8 +546,24 @@ fn retry_stream(step: u64, attempt: usize) -> u64 {
     step.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (attempt as u64)
 }
 
+/// The sizing of attempt `attempt` when it is the isotropic fallback of an anisotropic
+/// remeshing ([`RemeshRetry::isotropic_fallback`]).
+fn isotropic_fallback<'a>(
+    base: &RemeshConfig,
+    retry: &'a RemeshRetry,
+    attempt: usize,
+) -> Option<&'a Sizing> {
+    let anisotropic = matches!(base.cvt.dimension, Dimension::Anisotropic { .. });
+    if anisotropic && attempt > 0 && attempt == retry.max_retries {
+        retry.isotropic_fallback.as_ref()
+    } else {
+        None
+    }
+}
+
 /// The remeshing configuration of attempt `attempt` (0 the first): `base` itself, or for a
-/// retry of an anisotropic remeshing its factor scaled per [`RemeshRetry`].
+/// retry of an anisotropic remeshing its factor scaled per [`RemeshRetry`], isotropic for
+/// its fallback (whose density the caller sets from the fallback's sampling).
 fn retry_config<'a>(
     base: &'a RemeshConfig,
     retry: &RemeshRetry,
@@ -526,7 +576,7 @@ fn retry_config<'a>(
         return Cow::Borrowed(base);
     }
     let mut config = base.clone();
-    config.cvt.dimension = if retry.isotropic_last_retry && attempt == retry.max_retries {
+    config.cvt.dimension = if isotropic_fallback(base, retry, attempt).is_some() {
         Dimension::Isotropic
     } else {
         let exponent = i32::try_from(attempt).unwrap_or(i32::MAX);
@@ -677,8 +727,8 @@ mod tests {
     use super::*;
     use meniscus_mesh::generators::icosphere;
 
-    /// Retries of an anisotropic remeshing halve the factor, the last one is isotropic; an
-    /// isotropic remeshing is retried as it is.
+    /// Retries of an anisotropic remeshing halve the factor, the last one is isotropic (and
+    /// resamples); an isotropic remeshing is retried as it is.
     #[test]
     fn retries_weaken_the_anisotropy_then_drop_it() {
         let mut base = RemeshConfig::default();
@@ -702,10 +752,27 @@ mod tests {
         );
         let keep = RemeshRetry {
             anisotropy_per_retry: 1.0,
-            isotropic_last_retry: false,
+            isotropic_fallback: None,
             ..retry
         };
         assert!((0..4).all(|a| retry_config(&base, &keep, a).cvt.dimension == factor(0.04)));
+        // Only the last retry of an anisotropic remeshing resamples, with the curvature sizing.
+        let fallbacks = |base: &RemeshConfig, retry: &RemeshRetry| -> Vec<Option<Sizing>> {
+            (0..=retry.max_retries)
+                .map(|attempt| isotropic_fallback(base, retry, attempt).copied())
+                .collect()
+        };
+        assert_eq!(
+            fallbacks(&base, &retry),
+            vec![None, None, None, Some(Sizing::default())]
+        );
+        assert_eq!(fallbacks(&base, &keep), vec![None; 4]);
+        assert_eq!(fallbacks(&RemeshConfig::default(), &retry), vec![None; 4]);
+        let no_retry = RemeshRetry {
+            max_retries: 0,
+            ..retry
+        };
+        assert_eq!(fallbacks(&base, &no_retry), vec![None]);
     }
 
     /// Two overlapping spheres as one soup intersect: refused under the check with as many

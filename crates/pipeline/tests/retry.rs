@@ -6,7 +6,7 @@ use meniscus_fields::{RigidRotationConfig, RigidRotationField};
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
-    AttemptFailure, EdgeBounds, FrontTracker, RemeshingConfig, SamplingError,
+    AttemptFailure, EdgeBounds, EdgeMetric, FrontTracker, RemeshingConfig, SamplingError,
     SelfIntersectionCheck, Sizing, StepReport, TrackerConfig, TrackerError, adaptive_samples,
 };
 
@@ -46,7 +46,14 @@ fn jittered_seeds_stay_on_their_edges_and_follow_their_stream() {
         max_factor: 1.0,
     };
     let reference = mesh.mean_edge_length();
-    let samples = adaptive_samples(&mesh, reference, &Sizing::Uniform, bounds).expect("sample");
+    let samples = adaptive_samples(
+        &mesh,
+        reference,
+        &Sizing::Uniform,
+        bounds,
+        EdgeMetric::Euclidean,
+    )
+    .expect("sample");
     let positions = mesh.positions();
     let long: Vec<[u32; 2]> = adjacency
         .edges()

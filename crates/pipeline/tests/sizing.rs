@@ -4,7 +4,9 @@
 use glam::DVec3;
 use meniscus_mesh::generators::{EllipsoidParams, ellipsoid, icosphere};
 use meniscus_mesh::{Adjacency, TriMesh};
-use meniscus_pipeline::{CurvatureSizing, EdgeBounds, Samples, Sizing, adaptive_samples};
+use meniscus_pipeline::{
+    CurvatureSizing, EdgeBounds, EdgeMetric, Samples, Sizing, adaptive_samples,
+};
 
 fn sample(mesh: &TriMesh, reference: f64, sizing: CurvatureSizing) -> Samples {
     adaptive_samples(
@@ -12,6 +14,7 @@ fn sample(mesh: &TriMesh, reference: f64, sizing: CurvatureSizing) -> Samples {
         reference,
         &Sizing::Curvature(sizing),
         EdgeBounds::default(),
+        EdgeMetric::Euclidean,
     )
     .expect("sample")
 }
@@ -70,8 +73,14 @@ fn targets_are_clamped_to_the_allowed_range() {
     assert_eq!(tight.report.min_size_factor, 0.25);
     let loose = sample(&mesh, reference, CurvatureSizing::default());
     assert!(loose.sizes.is_uniform());
-    let uniform = adaptive_samples(&mesh, reference, &Sizing::Uniform, EdgeBounds::default())
-        .expect("sample");
+    let uniform = adaptive_samples(
+        &mesh,
+        reference,
+        &Sizing::Uniform,
+        EdgeBounds::default(),
+        EdgeMetric::Euclidean,
+    )
+    .expect("sample");
     assert_eq!(loose.seeds, uniform.seeds);
 }
 
@@ -155,4 +164,40 @@ fn invalid_parameters_are_named() {
         },
         "gradation",
     );
+}
+
+/// The lifted metric with scale `s = 2R` on a sphere of radius `R`: the unit normals are
+/// nearly radial, so `|Δn| ≈ |Δx| / R` and every edge is about `√5` times longer than in
+/// space (the shortest edge is more than half the longest). With the band's top just above the longest edge, the Euclidean sampling splits
+/// nothing and the lifted one every edge; at scale 0 the lifted sampling is the Euclidean one.
+#[test]
+fn lifted_edges_across_a_bend_are_longer() {
+    let radius = 0.5;
+    let mesh = icosphere(DVec3::new(0.1, 0.2, 0.3), radius, 10);
+    let adjacency = Adjacency::try_new(&mesh).expect("adjacency");
+    let p = mesh.positions();
+    let lengths: Vec<f64> = adjacency
+        .edges()
+        .iter()
+        .map(|&[a, b]| p[a as usize].distance(p[b as usize]))
+        .collect();
+    let longest = lengths.iter().copied().fold(0.0, f64::max);
+    let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(shortest > 0.5 * longest, "{shortest} against {longest}");
+    let reference = mesh.mean_edge_length();
+    let bounds = EdgeBounds {
+        min_factor: 0.0,
+        max_factor: 1.001 * longest / reference,
+    };
+    let draw = |metric| {
+        adaptive_samples(&mesh, reference, &Sizing::Uniform, bounds, metric).expect("sample")
+    };
+    let euclidean = draw(EdgeMetric::Euclidean);
+    assert_eq!(euclidean.report.long_edges, 0);
+    let lifted = draw(EdgeMetric::Lifted {
+        scale: 2.0 * radius,
+    });
+    assert_eq!(lifted.report.long_edges, lengths.len());
+    assert_eq!(lifted.seeds.len(), p.len() + lengths.len());
+    assert_eq!(draw(EdgeMetric::Lifted { scale: 0.0 }), euclidean);
 }

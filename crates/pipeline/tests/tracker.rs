@@ -8,8 +8,8 @@ use meniscus_mesh::measures::SurfaceMeasures;
 use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{Openness, TriMesh};
 use meniscus_pipeline::{
-    EdgeBounds, FrontTracker, QualityGuard, RemeshConfig, SamplingError, Sizing, TrackerConfig,
-    TrackerError, adaptive_samples, remesh,
+    EdgeBounds, EdgeMetric, FrontTracker, QualityGuard, RemeshConfig, SamplingError, Sizing,
+    TrackerConfig, TrackerError, adaptive_samples, remesh,
 };
 
 fn sphere() -> TriMesh {
@@ -115,7 +115,14 @@ fn adaptive_sampling_follows_the_edge_band() {
             min_factor,
             max_factor,
         };
-        adaptive_samples(&mesh, reference, &Sizing::Uniform, bounds).expect("sample")
+        adaptive_samples(
+            &mesh,
+            reference,
+            &Sizing::Uniform,
+            bounds,
+            EdgeMetric::Euclidean,
+        )
+        .expect("sample")
     };
     let all_long = sample(0.1 * mean, 0.0, 1.0);
     assert_eq!(
@@ -150,7 +157,13 @@ fn adaptive_sampling_follows_the_edge_band() {
     );
     assert_eq!(inside.seeds, mesh.positions());
     assert!(matches!(
-        adaptive_samples(&mesh, 0.0, &Sizing::Uniform, EdgeBounds::default()),
+        adaptive_samples(
+            &mesh,
+            0.0,
+            &Sizing::Uniform,
+            EdgeBounds::default(),
+            EdgeMetric::Euclidean
+        ),
         Err(SamplingError::BadReference { .. })
     ));
 }
