@@ -357,21 +357,25 @@ impl FrontTracker {
                             .map_or(0.0, |(lo, hi)| factor * (hi - lo).length()),
                     },
                 };
-                let samples = adaptive_samples(
-                    &advected,
-                    self.reference_edge,
-                    &config.sizing,
-                    config.edge_bounds,
-                    metric,
-                )
-                .map_err(|error| TrackerError::Sampling { step, error })?;
-                if samples.seeds.len() > config.max_seeds {
-                    return Err(TrackerError::TooManySeeds {
-                        step,
-                        seeds: samples.seeds.len(),
-                        limit: config.max_seeds,
-                    });
-                }
+                let sample = |sizing: &Sizing, metric| {
+                    let samples = adaptive_samples(
+                        &advected,
+                        self.reference_edge,
+                        sizing,
+                        config.edge_bounds,
+                        metric,
+                    )
+                    .map_err(|error| TrackerError::Sampling { step, error })?;
+                    if samples.seeds.len() > config.max_seeds {
+                        return Err(TrackerError::TooManySeeds {
+                            step,
+                            seeds: samples.seeds.len(),
+                            limit: config.max_seeds,
+                        });
+                    }
+                    Ok(samples)
+                };
+                let samples = sample(&config.sizing, metric)?;
                 sampling = Some(samples.report);
                 let remesh_config = if samples.sizes.is_uniform() {
                     Cow::Borrowed(&config.remesh)
@@ -400,21 +404,7 @@ impl FrontTracker {
                     } else if let Some(sizing) =
                         isotropic_fallback(&config.remesh, &config.retry, attempt)
                     {
-                        let fresh = adaptive_samples(
-                            &advected,
-                            self.reference_edge,
-                            sizing,
-                            config.edge_bounds,
-                            EdgeMetric::Euclidean,
-                        )
-                        .map_err(|error| TrackerError::Sampling { step, error })?;
-                        if fresh.seeds.len() > config.max_seeds {
-                            return Err(TrackerError::TooManySeeds {
-                                step,
-                                seeds: fresh.seeds.len(),
-                                limit: config.max_seeds,
-                            });
-                        }
+                        let fresh = sample(sizing, EdgeMetric::Euclidean)?;
                         attempt_config.to_mut().cvt.density = if fresh.sizes.is_uniform() {
                             Density::Uniform
                         } else {
