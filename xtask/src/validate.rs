@@ -520,18 +520,12 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
             .iter()
             .filter(|r| r.anisotropy_factor.is_finite())
             .map(|r| r.anisotropy_factor)
-            .fold(None, |low: Option<f64>, f| {
-                Some(low.map_or(f, |l| l.min(f)))
-            });
+            .reduce(f64::min);
         let _ = writeln!(
             md,
-            "| remeshing retries: steps that retried, attempts refused, lowest anisotropy factor kept | {retried_steps}, {}, {} |",
+            "| remeshing retries: steps that retried, attempts refused, lowest anisotropy factor kept (0: isotropic) | {retried_steps}, {}, {} |",
             o.rows.iter().map(|r| r.retries).sum::<usize>(),
-            weakened.map_or("-".to_string(), |f| if f == 0.0 {
-                "0 (an isotropic retry)".to_string()
-            } else {
-                format!("{f}")
-            })
+            weakened.map_or("-".to_string(), |f| format!("{f}"))
         );
         let _ = writeln!(
             md,
