@@ -120,6 +120,29 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             .collect()
     }
 
+    /// Folds the pieces of each block of triangles into an accumulator of its own (`init`
+    /// makes one per block; blocks run in parallel) and returns the accumulators in block
+    /// order; within a block the pieces come in the order of [`Self::for_each_piece`], so
+    /// the pieces of the whole result, read block after block, are in that order too. For
+    /// what is not a per-seed sum (lists of edges, sparse rows) and for callers that want
+    /// their own reduction: one reduced in the order of the result does not depend on the
+    /// number of threads.
+    pub fn fold_blocks<A, F, V>(&self, init: F, fold: V) -> Vec<A>
+    where
+        A: Send,
+        F: Fn() -> A + Sync + Send,
+        V: Fn(&mut A, &Piece<'_, D>) + Sync + Send,
+    {
+        (0..self.block_count())
+            .into_par_iter()
+            .map_init(Clipper::<D>::new, |clipper, b| {
+                let mut acc = init();
+                self.visit_block(b, clipper, |piece| fold(&mut acc, piece));
+                acc
+            })
+            .collect()
+    }
+
     /// Mass, centroid, energy and gradient of every cell in one pass (no density).
     pub fn cvt(&self) -> CvtMoments<D> {
         CvtMoments::from_cells(self.seeds(), self.integrate(&CvtIntegrator))

@@ -35,6 +35,7 @@ fn fingerprint<const D: usize>(rvd: &RestrictedVoronoi<'_, D>) -> (Vec<u64>, usi
             })
             .collect();
         bits.push(cvt.energy.to_bits());
+        bits.extend(pieces_by_block(rvd).into_iter().flatten());
         let diagram = rvd.diagram();
         let comb = diagram.combinatorics();
         bits.extend(comb.components.iter().map(|c| c.area.to_bits()));
@@ -45,6 +46,48 @@ fn fingerprint<const D: usize>(rvd: &RestrictedVoronoi<'_, D>) -> (Vec<u64>, usi
         );
         (bits, diagram.piece_count(), comb.edges.len())
     }
+}
+
+/// `(triangle, seed, area bits)` of every piece through [`RestrictedVoronoi::fold_blocks`],
+/// block after block.
+fn pieces_by_block<const D: usize>(rvd: &RestrictedVoronoi<'_, D>) -> Vec<[u64; 3]> {
+    rvd.fold_blocks(Vec::new, |list: &mut Vec<[u64; 3]>, piece| {
+        list.push([
+            piece.triangle() as u64,
+            piece.seed() as u64,
+            piece.area().to_bits(),
+        ])
+    })
+    .into_iter()
+    .flatten()
+    .collect()
+}
+
+#[test]
+fn blocks_come_back_in_piece_order() {
+    let mesh = sphere(40);
+    let surface = Surface::from_mesh(&mesh).unwrap();
+    let (points, _) = surface_points(&mesh, 2000, 0.01, 3);
+    let rvd =
+        RestrictedVoronoi::new(&surface, &to_points3(&points), &RvdConfig::default()).unwrap();
+    let mut sequential = Vec::new();
+    rvd.for_each_piece(|piece| {
+        sequential.push([
+            piece.triangle() as u64,
+            piece.seed() as u64,
+            piece.area().to_bits(),
+        ])
+    });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let by_block = pool.install(|| pieces_by_block(&rvd));
+    assert!(sequential.len() > mesh.triangle_count());
+    assert!(
+        by_block == sequential,
+        "fold_blocks' pieces differ from for_each_piece's"
+    );
 }
 
 fn check<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>]) {

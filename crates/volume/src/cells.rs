@@ -2,13 +2,13 @@
 //! traces on each Voronoi wall (their area vector and end points), and for `S_new` the
 //! Jacobian row of the cell (how the cell's volume changes when a vertex moves).
 //!
-//! Everything is gathered in one integration traversal of the restricted Voronoi diagram of
-//! the seeds on the surface (the kernel sums per cell over fixed blocks of triangles, merged
-//! in block order, so the result does not depend on the number of threads), then finished
-//! per cell in parallel.
+//! Everything is gathered in one traversal of the restricted Voronoi diagram of the seeds on
+//! the surface, into flat per-block lists (`RestrictedVoronoi::fold_blocks`: no allocation
+//! per cell), then grouped by seed in block order (so the result does not depend on the
+//! number of threads) and finished per cell in parallel.
 
 use glam::DVec3;
-use meniscus_rvd::{EdgeSupport, Piece, PolygonIntegrator, RestrictedVoronoi, VertexLabel};
+use meniscus_rvd::{EdgeSupport, Piece, RestrictedVoronoi, VertexLabel};
 use rayon::prelude::*;
 
 /// One end of an arc of a seed pair `(i, j)` on one surface.
@@ -83,20 +83,18 @@ struct Segment {
     end: SegmentEnd,
 }
 
-/// What the traversal accumulates per cell.
-#[derive(Clone, Default)]
-struct CellSums {
-    /// Six times the cone volume.
-    six_cone: f64,
-    /// Every bisector edge of the cell's pieces (all neighbours), in traversal order.
-    segments: Vec<Segment>,
-    /// Jacobian terms `(vertex, value)`, unsorted, with repeats.
-    jacobian: Vec<(u32, f64)>,
-    /// The cell's share of the per-triangle sources.
-    source: f64,
+/// What the traversal gathers from one block of triangles, flat and in traversal order.
+#[derive(Default)]
+struct BlockSums {
+    /// Per piece: its seed, six times its cone volume, its share of the sources (0 without).
+    pieces: Vec<(u32, f64, f64)>,
+    /// Every bisector edge of the block's pieces, with the seed of its piece.
+    segments: Vec<(u32, Segment)>,
+    /// Jacobian terms `(seed, vertex, value)`, with repeats.
+    jacobian: Vec<(u32, u32, f64)>,
 }
 
-/// The traversal of one surface's pieces (the kernel sums per cell in a fixed order).
+/// What one surface's pieces contribute, gathered per block.
 struct CellIntegrator<'a> {
     origin: DVec3,
     jacobian: Option<&'a JacobianInput<'a>>,
@@ -104,16 +102,11 @@ struct CellIntegrator<'a> {
     sources: Option<&'a [f64]>,
 }
 
-impl PolygonIntegrator<3> for CellIntegrator<'_> {
-    type Value = CellSums;
-
-    fn zero(&self) -> CellSums {
-        CellSums::default()
-    }
-
-    fn integrate(&self, piece: &Piece<'_, 3>, sums: &mut CellSums) {
+impl CellIntegrator<'_> {
+    fn add_piece(&self, piece: &Piece<'_, 3>, sums: &mut BlockSums) {
         let n = piece.len();
         let tri = piece.corner_vertices();
+        let seed = piece.seed() as u32;
         let point = |k: usize| DVec3::from_array(piece.point(k));
         // Fan from vertex 0, about the origin.
         let first = point(0) - self.origin;
@@ -124,15 +117,16 @@ impl PolygonIntegrator<3> for CellIntegrator<'_> {
             six_cone += first.dot(previous.cross(q));
             previous = q;
         }
-        sums.six_cone += six_cone;
+        let mut source = 0.0;
         if let Some(sources) = self.sources {
             let whole = piece.triangle_area();
             if whole > 0.0 {
-                sums.source += sources[piece.triangle()] * (piece.area() / whole);
+                source = sources[piece.triangle()] * (piece.area() / whole);
             }
         }
+        sums.pieces.push((seed, six_cone, source));
         if let Some(input) = self.jacobian {
-            push_jacobian(piece, tri, input, &mut sums.jacobian);
+            push_jacobian(piece, tri, input, seed, &mut sums.jacobian);
         }
         if piece.is_whole_triangle() {
             return;
@@ -142,26 +136,23 @@ impl PolygonIntegrator<3> for CellIntegrator<'_> {
                 continue;
             };
             let next = (k + 1) % n;
-            sums.segments.push(Segment {
-                neighbour: j,
-                from: point(k),
-                to: point(next),
-                start: segment_end(piece.label(k), tri, true),
-                end: segment_end(piece.label(next), tri, false),
-            });
+            sums.segments.push((
+                seed,
+                Segment {
+                    neighbour: j,
+                    from: point(k),
+                    to: point(next),
+                    start: segment_end(piece.label(k), tri, true),
+                    end: segment_end(piece.label(next), tri, false),
+                },
+            ));
         }
-    }
-
-    fn merge(&self, total: &mut CellSums, part: &CellSums) {
-        total.six_cone += part.six_cone;
-        total.source += part.source;
-        total.segments.extend_from_slice(&part.segments);
-        total.jacobian.extend_from_slice(&part.jacobian);
     }
 }
 
 /// The per-cell contributions of one surface, for every seed (`sources`: one per triangle of
-/// the surface, or none).
+/// the surface, or none). Per-cell sums add each block's partial sum in block order; lists
+/// keep the traversal order (both independent of the number of threads).
 pub(crate) fn gather(
     rvd: &RestrictedVoronoi<'_, 3>,
     seeds: &[DVec3],
@@ -169,52 +160,153 @@ pub(crate) fn gather(
     jacobian: Option<&JacobianInput<'_>>,
     sources: Option<&[f64]>,
 ) -> Vec<CellSide> {
-    let sums = rvd.integrate(&CellIntegrator {
+    let integrator = CellIntegrator {
         origin,
         jacobian,
         sources,
+    };
+    let blocks = rvd.fold_blocks(BlockSums::default, |sums, piece| {
+        integrator.add_piece(piece, sums)
     });
-    sums.into_par_iter()
+    let n = seeds.len();
+    // Cone volumes and sources: a partial sum per block and seed, added in block order.
+    let mut six_cone = vec![0.0; n];
+    let mut source = vec![0.0; n];
+    let mut partial = vec![(0.0, 0.0); n];
+    let mut touched = vec![false; n];
+    let mut seen = vec![false; n];
+    let mut order: Vec<u32> = Vec::new();
+    for block in &blocks {
+        order.clear();
+        for &(seed, cone, share) in &block.pieces {
+            let s = seed as usize;
+            if !touched[s] {
+                touched[s] = true;
+                partial[s] = (0.0, 0.0);
+                order.push(seed);
+            }
+            partial[s].0 += cone;
+            partial[s].1 += share;
+        }
+        for &seed in &order {
+            let s = seed as usize;
+            touched[s] = false;
+            if seen[s] {
+                six_cone[s] += partial[s].0;
+                source[s] += partial[s].1;
+            } else {
+                seen[s] = true;
+                (six_cone[s], source[s]) = partial[s];
+            }
+        }
+    }
+    let segments = by_seed(n, blocks.iter().map(|b| b.segments.as_slice()), |e| e.0);
+    let terms = by_seed(n, blocks.iter().map(|b| b.jacobian.as_slice()), |e| e.0);
+    drop(blocks);
+    let (mut segments, segment_offsets) = segments;
+    let (mut terms, term_offsets) = terms;
+    let segment_runs = split_runs(&mut segments, &segment_offsets);
+    let term_runs = split_runs(&mut terms, &term_offsets);
+    segment_runs
+        .into_par_iter()
+        .zip(term_runs)
         .enumerate()
-        .map(|(i, s)| finish_cell(i, s, seeds, jacobian.is_some()))
+        .map(|(i, (segs, row))| {
+            finish_cell(
+                i,
+                six_cone[i],
+                source[i],
+                segs,
+                row,
+                seeds,
+                jacobian.is_some(),
+            )
+        })
         .collect()
 }
 
-fn finish_cell(seed: usize, sums: CellSums, seeds: &[DVec3], jacobian: bool) -> CellSide {
-    let CellSums {
-        six_cone,
-        mut segments,
-        jacobian: mut row,
-        source,
-    } = sums;
-    let mut neighbours: Vec<u32> = segments.iter().map(|s| s.neighbour).collect();
-    neighbours.sort_unstable();
+/// The items of every part, grouped by seed (a stable counting sort: within a seed, in the
+/// order of the parts and of each part), and the offset of each seed's run (`n + 1`).
+fn by_seed<'a, T: Copy + 'a>(
+    n: usize,
+    parts: impl Iterator<Item = &'a [T]> + Clone,
+    seed_of: impl Fn(&T) -> u32,
+) -> (Vec<T>, Vec<usize>) {
+    let mut offsets = vec![0usize; n + 1];
+    let mut total = 0;
+    for part in parts.clone() {
+        total += part.len();
+        for item in part {
+            offsets[seed_of(item) as usize + 1] += 1;
+        }
+    }
+    for s in 0..n {
+        offsets[s + 1] += offsets[s];
+    }
+    let mut next = offsets.clone();
+    let mut out: Vec<Option<T>> = vec![None; total];
+    for part in parts {
+        for item in part {
+            let s = seed_of(item) as usize;
+            out[next[s]] = Some(*item);
+            next[s] += 1;
+        }
+    }
+    (
+        out.into_iter()
+            .map(|item| item.expect("every slot is filled once"))
+            .collect(),
+        offsets,
+    )
+}
+
+/// `items` cut into one mutable run per seed at `offsets`.
+fn split_runs<'a, T>(mut items: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [T]> {
+    let mut runs = Vec::with_capacity(offsets.len().saturating_sub(1));
+    for w in offsets.windows(2) {
+        let (run, rest) = std::mem::take(&mut items).split_at_mut(w[1] - w[0]);
+        runs.push(run);
+        items = rest;
+    }
+    runs
+}
+
+fn finish_cell(
+    seed: usize,
+    six_cone: f64,
+    source: f64,
+    segments: &mut [(u32, Segment)],
+    terms: &mut [(u32, u32, f64)],
+    seeds: &[DVec3],
+    jacobian: bool,
+) -> CellSide {
+    // Grouped by neighbour, stable: within a pair, traversal order.
+    segments.sort_by_key(|s| s.1.neighbour);
+    let mut neighbours: Vec<u32> = segments.iter().map(|s| s.1.neighbour).collect();
     neighbours.dedup();
-    // Each pair is kept by its smaller seed. Stable: within a pair, traversal order.
-    segments.retain(|s| s.neighbour as usize > seed);
-    segments.sort_by_key(|s| s.neighbour);
+    // Each pair is kept by its smaller seed.
     let mut pairs = Vec::new();
-    let mut g = 0;
+    let mut g = segments.partition_point(|s| s.1.neighbour as usize <= seed);
     while g < segments.len() {
-        let j = segments[g].neighbour;
+        let j = segments[g].1.neighbour;
         let mut h = g + 1;
-        while h < segments.len() && segments[h].neighbour == j {
+        while h < segments.len() && segments[h].1.neighbour == j {
             h += 1;
         }
         let m = 0.5 * (seeds[seed] + seeds[j as usize]);
         pairs.push(pair_side(j, m, &segments[g..h]));
         g = h;
     }
+    let mut row: Vec<(u32, f64)> = Vec::new();
     if jacobian {
-        row.sort_by_key(|e| e.0);
-        row.dedup_by(|later, kept| {
-            if later.0 == kept.0 {
-                kept.1 += later.1;
-                true
-            } else {
-                false
+        // Stable: repeats of a vertex add up in traversal order.
+        terms.sort_by_key(|e| e.1);
+        for &(_, vertex, value) in terms.iter() {
+            match row.last_mut() {
+                Some(last) if last.0 == vertex => last.1 += value,
+                _ => row.push((vertex, value)),
             }
-        });
+        }
     }
     CellSide {
         cone: six_cone / 6.0,
@@ -247,13 +339,13 @@ fn segment_end(label: VertexLabel, tri: [u32; 3], at_start: bool) -> SegmentEnd 
 /// Area vector and arc ends of one pair's segments. A mesh-edge point where one segment ends
 /// and another starts is inside an arc; a mesh-edge point left unpaired is on the surface
 /// boundary and ends an arc there.
-fn pair_side(neighbour: u32, m: DVec3, segments: &[Segment]) -> PairSide {
+fn pair_side(neighbour: u32, m: DVec3, segments: &[(u32, Segment)]) -> PairSide {
     let mut twice_area = DVec3::ZERO;
     let mut starts = Vec::new();
     let mut ends = Vec::new();
     // (edge key, is an end, segment order, point)
     let mut edge_points: Vec<((u32, u32), bool, usize, DVec3)> = Vec::new();
-    for (k, s) in segments.iter().enumerate() {
+    for (k, (_, s)) in segments.iter().enumerate() {
         twice_area += (s.from - m).cross(s.to - m);
         match s.start {
             SegmentEnd::Triple(third) => starts.push(ArcEnd {
@@ -314,7 +406,8 @@ fn push_jacobian(
     piece: &Piece<'_, 3>,
     tri: [u32; 3],
     input: &JacobianInput<'_>,
-    row: &mut Vec<(u32, f64)>,
+    seed: u32,
+    row: &mut Vec<(u32, u32, f64)>,
 ) {
     let n = piece.len();
     let l0 = piece.barycentric(0);
@@ -332,7 +425,7 @@ fn push_jacobian(
     for c in 0..3 {
         let v = tri[c];
         let value = hat[c] * input.directions[v as usize].dot(area_vector);
-        row.push((v, value));
+        row.push((seed, v, value));
     }
 }
 
