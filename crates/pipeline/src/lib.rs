@@ -34,4 +34,4 @@ pub use sampling::{
     CurvatureSizing, EdgeBounds, EdgeMetric, Samples, SamplingError, SamplingReport, Sizing,
     SizingField, adaptive_samples,
 };
-pub use tracker::{FrontTracker, TrackerError};
+pub use tracker::{Checkpoint, FrontTracker, TrackerError};

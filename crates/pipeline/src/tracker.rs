@@ -15,6 +15,7 @@ use meniscus_topology::self_intersections;
 use meniscus_volume::{
     VolumeConfig, VolumeError, VolumeReport, optimise_volume, optimise_volume_with_sources,
 };
+use serde::{Deserialize, Serialize};
 
 use crate::config::{Acceptance, RemeshRetry, SelfIntersectionCheck};
 use crate::flux::{FluxError, StepSurfaces, TimeRule, step_volume_change, triangle_volume_defects};
@@ -32,6 +33,13 @@ pub enum TrackerError {
     NonPositiveVolume {
         /// The signed volume found.
         volume: f64,
+    },
+    /// A checkpoint handed to [`FrontTracker::resume`] is out of range.
+    InvalidCheckpoint {
+        /// The offending field.
+        field: &'static str,
+        /// What it must satisfy.
+        expected: &'static str,
     },
     /// The configuration is out of range.
     InvalidConfig {
@@ -128,6 +136,9 @@ impl fmt::Display for TrackerError {
                 f,
                 "the initial surface encloses a non-positive volume ({volume:e}); is it inside out?"
             ),
+            TrackerError::InvalidCheckpoint { field, expected } => {
+                write!(f, "invalid checkpoint: {field} must be {expected}")
+            }
             TrackerError::InvalidConfig { field, expected } => {
                 write!(f, "configuration: {field} must be {expected}")
             }
@@ -172,6 +183,22 @@ impl fmt::Display for TrackerError {
 
 impl std::error::Error for TrackerError {}
 
+/// What a tracker carries from one step to the next besides its surface and configuration:
+/// with those, enough to resume a run where it stopped ([`FrontTracker::checkpoint`],
+/// [`FrontTracker::resume`]; serde, so a solver can store it beside its own restart files).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    /// The polyhedral volume of the run's initial surface: the reference of
+    /// `volume_change_pct`.
+    pub initial_volume: f64,
+    /// The initial surface's mean edge length: the unit of the edge-length band.
+    pub reference_edge: f64,
+    /// Steps taken so far (the next step is numbered one more, and its retries draw their
+    /// jitter from that number).
+    pub steps_taken: u64,
+}
+
 /// Tracks one closed fluid surface through time. No global state: several trackers may run
 /// side by side.
 #[derive(Clone, Debug)]
@@ -188,65 +215,8 @@ impl FrontTracker {
     /// positive volume (outward-facing triangles). The edge-length band of the remeshing is
     /// fixed here, from `surface`'s mean edge length.
     pub fn new(surface: TriMesh, config: TrackerConfig) -> Result<Self, TrackerError> {
-        surface
-            .validate(Openness::Closed)
-            .map_err(TrackerError::InvalidSurface)?;
-        let initial_volume = surface.signed_volume();
-        if initial_volume.is_nan() || initial_volume <= 0.0 {
-            return Err(TrackerError::NonPositiveVolume {
-                volume: initial_volume,
-            });
-        }
-        if let Some(remeshing) = &config.remeshing {
-            let b = remeshing.edge_bounds;
-            if !(b.min_factor >= 0.0 && b.min_factor < b.max_factor && b.max_factor.is_finite()) {
-                return Err(TrackerError::InvalidConfig {
-                    field: "remeshing.edge_bounds",
-                    expected: "0 <= min_factor < max_factor, both finite",
-                });
-            }
-            if let Some(field) = remeshing.sizing.invalid_field() {
-                let (field, expected) = match field {
-                    "angle_per_edge" => ("remeshing.sizing.angle_per_edge", "finite and > 0"),
-                    "min_factor" => ("remeshing.sizing.min_factor", "in (0, 1]"),
-                    _ => ("remeshing.sizing.gradation", "finite and > 0"),
-                };
-                return Err(TrackerError::InvalidConfig { field, expected });
-            }
-            let retry = remeshing.retry;
-            if !(retry.jitter >= 0.0 && retry.jitter <= 0.5) {
-                return Err(TrackerError::InvalidConfig {
-                    field: "remeshing.retry.jitter",
-                    expected: "in [0, 0.5]",
-                });
-            }
-            if !(retry.anisotropy_per_retry > 0.0 && retry.anisotropy_per_retry.is_finite()) {
-                return Err(TrackerError::InvalidConfig {
-                    field: "remeshing.retry.anisotropy_per_retry",
-                    expected: "finite and > 0",
-                });
-            }
-            if remeshing.remesh.cvt.density != Density::Uniform {
-                return Err(TrackerError::InvalidConfig {
-                    field: "remeshing.remesh.cvt.density",
-                    expected: "Uniform (each step's density comes from remeshing.sizing)",
-                });
-            }
-            if matches!(
-                remeshing.volume_target,
-                VolumeTarget::Flux { .. } | VolumeTarget::LocalFlux { .. }
-            ) && remeshing
-                .volume
-                .as_ref()
-                .is_some_and(|v| v.target_volume.is_some())
-            {
-                return Err(TrackerError::InvalidConfig {
-                    field: "remeshing.volume.target_volume",
-                    expected: "unset when remeshing.volume_target is Flux (the tracker sets it \
-                               at every step)",
-                });
-            }
-        }
+        let initial_volume = check_surface(&surface)?;
+        check_config(&config)?;
         let reference_edge = surface.mean_edge_length();
         Ok(Self {
             surface,
@@ -255,6 +225,50 @@ impl FrontTracker {
             reference_edge,
             steps_taken: 0,
         })
+    }
+
+    /// Resumes a run from its current `surface` and the `checkpoint` its tracker gave
+    /// ([`Self::checkpoint`]): the steps that follow are those the original tracker would
+    /// have taken, bit for bit, given the same surface bits and configuration. The surface
+    /// must satisfy what [`Self::new`] asks; the checkpoint's volume and edge length must be
+    /// finite and positive ([`TrackerError::InvalidCheckpoint`]).
+    pub fn resume(
+        surface: TriMesh,
+        config: TrackerConfig,
+        checkpoint: Checkpoint,
+    ) -> Result<Self, TrackerError> {
+        check_surface(&surface)?;
+        check_config(&config)?;
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(checkpoint.initial_volume) {
+            return Err(TrackerError::InvalidCheckpoint {
+                field: "initial_volume",
+                expected: "finite and > 0",
+            });
+        }
+        if !positive(checkpoint.reference_edge) {
+            return Err(TrackerError::InvalidCheckpoint {
+                field: "reference_edge",
+                expected: "finite and > 0",
+            });
+        }
+        Ok(Self {
+            surface,
+            config,
+            initial_volume: checkpoint.initial_volume,
+            reference_edge: checkpoint.reference_edge,
+            steps_taken: checkpoint.steps_taken,
+        })
+    }
+
+    /// What, with the surface and the configuration, resumes this run
+    /// ([`Self::resume`]).
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            initial_volume: self.initial_volume,
+            reference_edge: self.reference_edge,
+            steps_taken: self.steps_taken,
+        }
     }
 
     /// The current surface.
@@ -710,6 +724,74 @@ fn refusal(mesh: &TriMesh, accept: &Acceptance) -> Option<AttemptFailure> {
         }
     }
     None
+}
+
+/// The surface a tracker starts or resumes from: closed, oriented, manifold, enclosing a
+/// positive volume (returned).
+fn check_surface(surface: &TriMesh) -> Result<f64, TrackerError> {
+    surface
+        .validate(Openness::Closed)
+        .map_err(TrackerError::InvalidSurface)?;
+    let volume = surface.signed_volume();
+    if volume.is_nan() || volume <= 0.0 {
+        return Err(TrackerError::NonPositiveVolume { volume });
+    }
+    Ok(volume)
+}
+
+/// The configuration's ranges and the combinations it must not hold.
+fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
+    if let Some(remeshing) = &config.remeshing {
+        let b = remeshing.edge_bounds;
+        if !(b.min_factor >= 0.0 && b.min_factor < b.max_factor && b.max_factor.is_finite()) {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.edge_bounds",
+                expected: "0 <= min_factor < max_factor, both finite",
+            });
+        }
+        if let Some(field) = remeshing.sizing.invalid_field() {
+            let (field, expected) = match field {
+                "angle_per_edge" => ("remeshing.sizing.angle_per_edge", "finite and > 0"),
+                "min_factor" => ("remeshing.sizing.min_factor", "in (0, 1]"),
+                _ => ("remeshing.sizing.gradation", "finite and > 0"),
+            };
+            return Err(TrackerError::InvalidConfig { field, expected });
+        }
+        let retry = remeshing.retry;
+        if !(retry.jitter >= 0.0 && retry.jitter <= 0.5) {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.retry.jitter",
+                expected: "in [0, 0.5]",
+            });
+        }
+        if !(retry.anisotropy_per_retry > 0.0 && retry.anisotropy_per_retry.is_finite()) {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.retry.anisotropy_per_retry",
+                expected: "finite and > 0",
+            });
+        }
+        if remeshing.remesh.cvt.density != Density::Uniform {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.remesh.cvt.density",
+                expected: "Uniform (each step's density comes from remeshing.sizing)",
+            });
+        }
+        if matches!(
+            remeshing.volume_target,
+            VolumeTarget::Flux { .. } | VolumeTarget::LocalFlux { .. }
+        ) && remeshing
+            .volume
+            .as_ref()
+            .is_some_and(|v| v.target_volume.is_some())
+        {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.volume.target_volume",
+                expected: "unset when remeshing.volume_target is Flux (the tracker sets it \
+                           at every step)",
+            });
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -8,8 +8,8 @@ use meniscus_mesh::measures::SurfaceMeasures;
 use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{Openness, TriMesh};
 use meniscus_pipeline::{
-    EdgeBounds, EdgeMetric, FrontTracker, QualityGuard, RemeshConfig, SamplingError, Sizing,
-    TrackerConfig, TrackerError, adaptive_samples, remesh,
+    Checkpoint, EdgeBounds, EdgeMetric, FrontTracker, QualityGuard, RemeshConfig, SamplingError,
+    Sizing, TrackerConfig, TrackerError, adaptive_samples, remesh,
 };
 
 fn sphere() -> TriMesh {
@@ -219,4 +219,49 @@ fn quality_guard_resumes_the_cvt_until_the_smallest_angle_is_reached() {
     let untouched = remesh(&mesh, &seeds, &config).expect("remesh");
     assert!(untouched.report.guard_rounds.is_empty());
     assert_eq!(untouched.mesh.positions(), unguarded.mesh.positions());
+}
+
+/// A run resumed from a checkpoint (through RON, as a solver would store it) takes the steps
+/// the uninterrupted run takes, bit for bit; a bad checkpoint is refused, naming its field.
+#[test]
+fn a_resumed_run_continues_bit_for_bit() {
+    let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
+    let config = TrackerConfig::default();
+    let mut whole = FrontTracker::new(sphere(), config.clone()).expect("tracker");
+    let mut first = FrontTracker::new(sphere(), config.clone()).expect("tracker");
+    for k in 0..2 {
+        whole.step(&field, k as f64 * 0.01, 0.01).expect("step");
+        first.step(&field, k as f64 * 0.01, 0.01).expect("step");
+    }
+    let stored = ron::to_string(&first.checkpoint()).expect("serialise");
+    let checkpoint: Checkpoint = ron::from_str(&stored).expect("parse");
+    assert_eq!(checkpoint.steps_taken, 2);
+    let mut resumed =
+        FrontTracker::resume(first.surface().clone(), config.clone(), checkpoint).expect("resume");
+    for k in 2..4 {
+        let a = whole.step(&field, k as f64 * 0.01, 0.01).expect("step");
+        let b = resumed.step(&field, k as f64 * 0.01, 0.01).expect("step");
+        assert_eq!(a.step, b.step);
+        assert_eq!(a.volume_change_pct.to_bits(), b.volume_change_pct.to_bits());
+    }
+    assert_eq!(whole.surface().triangles(), resumed.surface().triangles());
+    let bits = |m: &TriMesh| -> Vec<[u64; 3]> {
+        m.positions()
+            .iter()
+            .map(|p| p.to_array().map(f64::to_bits))
+            .collect()
+    };
+    assert!(bits(whole.surface()) == bits(resumed.surface()));
+
+    let bad = Checkpoint {
+        reference_edge: f64::NAN,
+        ..checkpoint
+    };
+    assert_eq!(
+        FrontTracker::resume(sphere(), config, bad).map(|_| ()),
+        Err(TrackerError::InvalidCheckpoint {
+            field: "reference_edge",
+            expected: "finite and > 0"
+        })
+    );
 }
