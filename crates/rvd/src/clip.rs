@@ -37,7 +37,7 @@ const EPS: f64 = f64::EPSILON * 0.5;
 const FILTER_FLOOR: f64 = 1e-290;
 /// A vertex whose barycentric error bound exceeds this is recomputed exactly.
 const MAX_VERTEX_ERROR: f64 = 1e-10;
-/// Relative slack of the security radius (see [`Clipper::bounds`]).
+/// Relative slack of the security radius (see [`Bounds::of`]).
 const SECURITY_SLACK: f64 = 1e-9;
 
 /// A line of the current cell's polygon: a triangle edge or a bisector.
@@ -92,6 +92,10 @@ pub(crate) struct Clipper<const D: usize> {
     /// Position of each polygon vertex relative to the seed, in `R^D` (parallel to `poly`).
     ys: Vec<Point<D>>,
     next_ys: Vec<Point<D>>,
+    /// `‖y‖²` of each vertex offset (parallel to `ys`), so that the bounds after a cut come
+    /// from the rebuild's own pass.
+    r2s: Vec<f64>,
+    next_r2s: Vec<f64>,
     /// Side of each vertex during a cut: 1 inside, 0 outside.
     sides: Vec<u8>,
     /// `ĝ_i` at the corners for the current cell.
@@ -116,13 +120,37 @@ const LINEAR_REACHED: usize = 32;
 /// Number of extended neighbour lists a worker keeps.
 const EXTENDED_CACHE: usize = 16;
 
-/// Bounds of the current polygon used to skip neighbours (see [`Clipper::bounds`]).
+/// Bounds of the current polygon used to skip neighbours (see [`Bounds::of`]).
 #[derive(Clone, Copy)]
 struct Bounds {
     /// Squared seed distance beyond which no bisector reaches the polygon.
     stop: f64,
     /// Absolute slack of the half-plane filter, less its `d²` part.
     slack: f64,
+}
+
+impl Bounds {
+    /// Bounds of a polygon from `r2`, the largest squared distance from the seed to a
+    /// vertex, and `err`, the largest barycentric error bound `e` of a vertex. With
+    /// `Q = R_T² = r_t2` the largest `ĝ_i` at the corners (which bounds `Σ λ_m ĝ_i(c_m)` at
+    /// every point of the triangle) and `δ = 3 e R_T` the largest vertex position error:
+    /// - the security radius: no seed with `d² > 4 R² (1 + 3s) + s Q + 4 (1 + 1/s) δ²`
+    ///   (`s` = [`SECURITY_SLACK`]) can cut, its bisector lying beyond the polygon even
+    ///   allowing for the rounding of the vertex distances and positions and of the model's
+    ///   corner values;
+    /// - the filter slack `s (Q + 2 d²) + δ²/s` bounds, by the same errors, how far the
+    ///   computed `2 y·u` may sit from the model's `d² − f_ij` at a vertex.
+    #[inline]
+    fn of(r2: f64, err: f64, r_t2: f64) -> Self {
+        let q = r_t2;
+        let delta2 = 9.0 * err * err * r_t2;
+        Bounds {
+            stop: 4.0 * r2 * (1.0 + 3.0 * SECURITY_SLACK)
+                + SECURITY_SLACK * q
+                + 4.0 * (1.0 + 1.0 / SECURITY_SLACK) * delta2,
+            slack: FILTER_SLACK * q + delta2 * (1.0 / FILTER_SLACK),
+        }
+    }
 }
 
 impl<const D: usize> Clipper<D> {
@@ -133,6 +161,8 @@ impl<const D: usize> Clipper<D> {
             next: Vec::with_capacity(32),
             ys: Vec::with_capacity(32),
             next_ys: Vec::with_capacity(32),
+            r2s: Vec::with_capacity(32),
+            next_r2s: Vec::with_capacity(32),
             sides: Vec::with_capacity(32),
             gi: [0.0; 3],
             offsets: [[0.0; D]; 3],
@@ -187,11 +217,24 @@ impl<const D: usize> Clipper<D> {
         self.reset_to_triangle();
         self.ys.clear();
         self.ys.extend_from_slice(&self.offsets);
+        // The corners' ‖y‖² are their ĝ_i (the same sum, in the same order); their error
+        // bound is 0.
+        self.r2s.clear();
+        self.r2s.extend_from_slice(&gi);
         let r_t2 = max3(gi[0], gi[1], gi[2]);
-        let mut bounds = self.bounds(r_t2);
+        let mut bounds = Bounds::of(r_t2, 0.0, r_t2);
+        let list = seeds.list(i);
         let mut pos = 0usize;
         let mut ext: Option<usize> = None;
-        while let Some(j) = self.neighbour_at(seeds, i, pos, bounds.stop, &mut ext) {
+        loop {
+            // The precomputed list first; past it, the extended lists.
+            let j = match list.get(pos) {
+                Some(&j) => j,
+                None => match self.neighbour_beyond(seeds, i, pos, bounds.stop, &mut ext) {
+                    Some(j) => j,
+                    None => break,
+                },
+            };
             pos += 1;
             let pj = &seeds.points[j as usize];
             let mut u = [0.0; D];
@@ -252,10 +295,11 @@ impl<const D: usize> Clipper<D> {
             if inside == 0 {
                 self.poly.clear();
                 self.ys.clear();
+                self.r2s.clear();
                 return;
             }
-            self.rebuild(line);
-            bounds = self.bounds(r_t2);
+            let (r2, err) = self.rebuild(line);
+            bounds = Bounds::of(r2, err, r_t2);
         }
     }
 
@@ -301,45 +345,13 @@ impl<const D: usize> Clipper<D> {
             .extend_from_slice(&[corner(0), corner(1), corner(2)]);
     }
 
-    /// Bounds of the current polygon. With `R²` the largest squared distance from the seed
-    /// to a vertex (from the vertex offsets), `Q = R_T²` the largest `ĝ_i` at the corners
-    /// (which bounds `Σ λ_m ĝ_i(c_m)` at every point of the triangle) and `δ = 3 e R_T` the
-    /// largest vertex position error (`e` the barycentric error bound):
-    /// - the security radius: no seed with `d² > 4 R² (1 + 3s) + s Q + 4 (1 + 1/s) δ²`
-    ///   (`s` = [`SECURITY_SLACK`]) can cut, its bisector lying beyond the polygon even
-    ///   allowing for the rounding of the vertex distances and positions and of the model's
-    ///   corner values;
-    /// - the filter slack `s (Q + 2 d²) + δ²/s` bounds, by the same errors, how far the
-    ///   computed `2 y·u` may sit from the model's `d² − f_ij` at a vertex.
-    fn bounds(&self, r_t2: f64) -> Bounds {
-        let mut r2 = 0.0f64;
-        for y in &self.ys {
-            let mut s = 0.0;
-            for d in 0..D {
-                s += y[d] * y[d];
-            }
-            r2 = if s > r2 { s } else { r2 };
-        }
-        let mut err = 0.0f64;
-        for v in &self.poly {
-            err = if v.err > err { v.err } else { err };
-        }
-        let q = r_t2;
-        let delta2 = 9.0 * err * err * r_t2;
-        Bounds {
-            stop: 4.0 * r2 * (1.0 + 3.0 * SECURITY_SLACK)
-                + SECURITY_SLACK * q
-                + 4.0 * (1.0 + 1.0 / SECURITY_SLACK) * delta2,
-            slack: FILTER_SLACK * q + delta2 * (1.0 / FILTER_SLACK),
-        }
-    }
-
-    /// Neighbour number `pos` of internal seed `i`, or `None` when no further seed lies
-    /// within squared distance `stop`. Past the precomputed list, the neighbours come from a
+    /// Neighbour number `pos` of internal seed `i`, past its precomputed list, or `None`
+    /// when no further seed lies within squared distance `stop`: the neighbours come from a
     /// range query of radius² `stop` (sorted the same way, so positions agree), cached per
     /// worker with the radius it covers.
-    #[inline]
-    fn neighbour_at(
+    #[cold]
+    #[inline(never)]
+    fn neighbour_beyond(
         &mut self,
         seeds: &SeedIndex<D>,
         i: u32,
@@ -348,9 +360,6 @@ impl<const D: usize> Clipper<D> {
         ext: &mut Option<usize>,
     ) -> Option<u32> {
         if ext.is_none() {
-            if pos < seeds.list_len() {
-                return Some(seeds.list(i)[pos]);
-            }
             if seeds.lists_complete() {
                 return None;
             }
@@ -396,13 +405,17 @@ impl<const D: usize> Clipper<D> {
         }
     }
 
-    /// Sutherland–Hodgman rebuild of the polygon from `self.sides`.
-    fn rebuild(&mut self, line: Line) {
+    /// Sutherland–Hodgman rebuild of the polygon from `self.sides`; returns the new
+    /// polygon's largest `‖y‖²` and largest vertex error bound (for [`Bounds::of`]).
+    fn rebuild(&mut self, line: Line) -> (f64, f64) {
         let n = self.poly.len();
         let new_line = self.lines.len() as u32;
         self.lines.push(line);
         self.next.clear();
         self.next_ys.clear();
+        self.next_r2s.clear();
+        let mut r2_max = 0.0f64;
+        let mut err_max = 0.0f64;
         for a in 0..n {
             let b = if a + 1 == n { 0 } else { a + 1 };
             let va = self.poly[a];
@@ -410,19 +423,33 @@ impl<const D: usize> Clipper<D> {
             if ia {
                 self.next.push(va);
                 self.next_ys.push(self.ys[a]);
-                if !ib {
-                    let v = self.intersect(va.lout, new_line);
-                    self.next_ys.push(self.offset(&v.lam));
-                    self.next.push(v);
+                let r2 = self.r2s[a];
+                self.next_r2s.push(r2);
+                r2_max = if r2 > r2_max { r2 } else { r2_max };
+                err_max = if va.err > err_max { va.err } else { err_max };
+            }
+            if ia != ib {
+                let v = if ia {
+                    self.intersect(va.lout, new_line)
+                } else {
+                    self.intersect(new_line, va.lout)
+                };
+                let y = self.offset(&v.lam);
+                let mut r2 = 0.0;
+                for d in 0..D {
+                    r2 += y[d] * y[d];
                 }
-            } else if ib {
-                let v = self.intersect(new_line, va.lout);
-                self.next_ys.push(self.offset(&v.lam));
+                self.next_ys.push(y);
+                self.next_r2s.push(r2);
                 self.next.push(v);
+                r2_max = if r2 > r2_max { r2 } else { r2_max };
+                err_max = if v.err > err_max { v.err } else { err_max };
             }
         }
         std::mem::swap(&mut self.poly, &mut self.next);
         std::mem::swap(&mut self.ys, &mut self.next_ys);
+        std::mem::swap(&mut self.r2s, &mut self.next_r2s);
+        (r2_max, err_max)
     }
 
     /// Position relative to the seed of the barycentric point `lam`.

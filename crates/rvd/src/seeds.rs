@@ -342,10 +342,6 @@ impl<const D: usize> SeedIndex<D> {
         &self.lists[s..s + self.k]
     }
 
-    pub(crate) fn list_len(&self) -> usize {
-        self.k
-    }
-
     /// The `k` nearest neighbours of each of `members` (and their spare lists when the
     /// index keeps them), `k` slots per member in `members` order, bucket by bucket: a
     /// run of members (spatially compact) shares one BVH traversal that gathers every seed
@@ -833,7 +829,7 @@ mod tests {
                 .iter()
                 .map(|&j| index.original[j as usize])
                 .collect();
-            let want: Vec<u32> = all.iter().take(index.list_len()).map(|e| e.1).collect();
+            let want: Vec<u32> = all.iter().take(index.k).map(|e| e.1).collect();
             assert_eq!(list, want, "seed {i}");
         }
     }
