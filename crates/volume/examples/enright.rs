@@ -109,11 +109,10 @@ fn main() {
         );
         if let Some(g) = &report.global {
             println!(
-                "  global: offset {:.3e}, V error {:+.3e} % -> {:+.3e} %, RMS V_i after {:.4e}",
+                "  global: offset {:.3e}, V error {:+.3e} % -> {:+.3e} %",
                 g.offset,
                 100.0 * (g.volume_before / g.target_volume - 1.0),
                 100.0 * (g.volume_after / g.target_volume - 1.0),
-                g.after.rms
             );
         }
         let radial = mesh

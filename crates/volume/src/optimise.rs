@@ -33,7 +33,9 @@
 //! **Global constraint** (optional, [`VolumeConfig::target_volume`]): afterwards, one
 //! uniform offset `c` along the normals (`x_k + c n_k`) brings `V(S_new)` to the target, by
 //! Newton's method on the cubic `V(c)` with its exact derivative. Reported apart
-//! ([`GlobalVolumeReport`]).
+//! ([`GlobalVolumeReport`]); the report's local figures are those before the offset (the
+//! offset needs no diagram; [`crate::local_volumes`] measures the final mesh's, at the cost
+//! of one more).
 
 use std::time::Instant;
 
@@ -197,8 +199,6 @@ pub struct GlobalVolumeReport {
     pub volume_after: f64,
     /// Newton iterations.
     pub newton_iterations: u32,
-    /// The local volumes after the offset.
-    pub after: VolumeFigures,
 }
 
 /// What [`optimise_volume`] did.
@@ -400,14 +400,12 @@ fn optimise(
                 global_offset(&mesh, &normals, target, evaluator.origin());
             let volume_before = mesh.signed_volume();
             place(&mut mesh, x0, &normals, &d, offset);
-            let ev_global = evaluator.evaluate(&mesh, None)?;
             Some(GlobalVolumeReport {
                 target_volume: target,
                 offset,
                 volume_before,
                 volume_after: mesh.signed_volume(),
                 newton_iterations,
-                after: VolumeFigures::of(&ev_global),
             })
         }
         None => None,

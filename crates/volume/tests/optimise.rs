@@ -199,12 +199,13 @@ fn global_constraint_reaches_its_target_and_is_reported_apart() {
     {
         assert!((*q - *p - global.offset * *n).length() <= 1e-15);
     }
-    // The local figures after the offset are those of the final mesh.
+    // The offset moved every cell's volume by about its share of the added volume: the
+    // final local volumes sum to the volume added (the identity), far above what the
+    // local minimisation left.
     let after = local_volumes(&mesh, &s_adv, &seeds).unwrap();
-    assert!(
-        (global.after.sum_of_squares - after.sum_of_squares()).abs()
-            <= 1e-9 * after.sum_of_squares()
-    );
+    let added = target - s_adv.signed_volume();
+    assert!((after.sum() - added).abs() <= 1e-9 * added.abs());
+    assert!(after.sum_of_squares() > report.after.sum_of_squares);
 }
 
 #[test]
