@@ -2,6 +2,7 @@
 //! bar, writing glTF frames and sequence, `metrics.csv`, volume plots and `summary.json`.
 
 use std::fmt::Write as _;
+use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -249,8 +250,14 @@ pub fn command(args: &Args) -> Result<(), String> {
         .num_threads(threads)
         .build()
         .map_err(|e| e.to_string())?;
-    let quiet = args.flag("quiet");
-    let summary = pool.install(|| run_scenario(&scenario, &path, &out, quiet))?;
+    let progress = if args.flag("quiet") {
+        Progress::Silent
+    } else if std::io::stderr().is_terminal() {
+        Progress::Bar
+    } else {
+        Progress::Lines
+    };
+    let summary = pool.install(|| run_scenario(&scenario, &path, &out, progress))?;
     println!(
         "{}: {} steps, volume change {:+.4} % (range {:+.4} .. {:+.4} %), {} -> {} vertices, \
          min angle {:.2} deg, {:.2} s on {} threads; wrote {}",
@@ -281,12 +288,24 @@ pub struct Simulation {
     pub step_seconds: f64,
 }
 
-/// Runs `scenario` (read from `path`) step by step with a progress bar, calling `observe`
+/// How [`simulate`] shows its progress, on stderr.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Progress {
+    /// Not at all.
+    Silent,
+    /// A progress bar (for a terminal).
+    Bar,
+    /// A plain line every twentieth of the steps (for a log: long runs redirected to a file
+    /// show how far they are).
+    Lines,
+}
+
+/// Runs `scenario` (read from `path`) step by step, showing `progress`, calling `observe`
 /// with the initial surface and after every step.
 pub fn simulate(
     scenario: &Scenario,
     path: &Path,
-    quiet: bool,
+    progress: Progress,
     mut observe: impl FnMut(&TriMesh, &MetricsRow, bool) -> Result<(), String>,
 ) -> Result<Simulation, String> {
     let surface = scenario.initial_surface(path).map_err(|e| e.to_string())?;
@@ -299,11 +318,13 @@ pub fn simulate(
     let mut rows = vec![MetricsRow::initial(tracker.surface(), scenario.start_time)];
     observe(tracker.surface(), &rows[0], false)?;
 
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
+    let bar = if progress == Progress::Bar {
         ProgressBar::new(scenario.steps)
+    } else {
+        ProgressBar::hidden()
     };
+    let started = Instant::now();
+    let line_every = (scenario.steps / 20).max(1);
     bar.set_style(
         ProgressStyle::with_template(
             "{prefix} [{bar:40}] step {pos}/{len} {msg} elapsed {elapsed} ETA {eta}",
@@ -327,6 +348,18 @@ pub fn simulate(
             row.time, row.volume_change_pct, row.vertices
         ));
         bar.inc(1);
+        if progress == Progress::Lines && ((k + 1) % line_every == 0 || k + 1 == scenario.steps) {
+            eprintln!(
+                "  {}: step {}/{}, t = {:.3}, volume change {:+.4} %, {} vertices, {:.0} s",
+                scenario.name,
+                k + 1,
+                scenario.steps,
+                row.time,
+                row.volume_change_pct,
+                row.vertices,
+                started.elapsed().as_secs_f64()
+            );
+        }
         rows.push(row);
     }
     bar.finish_and_clear();
@@ -343,7 +376,7 @@ pub fn run_scenario(
     scenario: &Scenario,
     path: &Path,
     out: &Path,
-    quiet: bool,
+    progress: Progress,
 ) -> Result<RunSummary, String> {
     let started = Instant::now();
     let frames_dir = out.join("frames");
@@ -355,7 +388,7 @@ pub fn run_scenario(
     let mut sequence = GltfSequenceWriter::new(gltf_config.clone()).map_err(|e| e.to_string())?;
     let mut frames = 0;
     let every = scenario.output.frame_every;
-    let simulation = simulate(scenario, path, quiet, |mesh, row, last| {
+    let simulation = simulate(scenario, path, progress, |mesh, row, last| {
         if every == 0 || (row.step % every != 0 && !last) {
             return Ok(());
         }

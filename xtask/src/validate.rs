@@ -22,7 +22,7 @@ use meniscus_topology::self_intersections;
 
 use crate::plot::{Panel, Series, write_figure};
 use crate::render::{Camera, Fit, RenderStyle, View, render_strip};
-use crate::run::{MetricsRow, simulate, volume_panels, write_metrics};
+use crate::run::{MetricsRow, Progress, simulate, volume_panels, write_metrics};
 use crate::scenario::{Scenario, SurfaceSpec};
 use crate::{Args, workspace_root};
 
@@ -198,7 +198,7 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
     // Kept apart from the simulation's own rows so that a run that fails still reports the
     // steps it took.
     let mut rows_so_far = Vec::new();
-    let simulation = simulate(&scenario, &path, true, |mesh, row, last| {
+    let simulation = simulate(&scenario, &path, Progress::Lines, |mesh, row, last| {
         rows_so_far.push(row.clone());
         if last {
             final_mesh = Some(mesh.clone());
