@@ -282,7 +282,8 @@ impl<const D: usize> SeedIndex<D> {
                         let d = squared_distance(&index.points[i], &index.points[jn as usize]);
                         near.push((d.to_bits(), o, jn));
                     }
-                    near.sort_unstable();
+                    // The old list's order, after a small move: nearly sorted already.
+                    insertion_sort(&mut near);
                     // ρ_i less what the seeds may have moved toward each other, less rounding.
                     let covered = (self.spare.radius[old] - shift[i] - shift_max - slack)
                         * (1.0 - CERTIFICATE_SLACK);
@@ -652,6 +653,20 @@ impl<const D: usize> SeedIndex<D> {
     pub(crate) fn nearest(&self, q: &Point<D>, scratch: &mut QueryScratch) -> u32 {
         self.knn(q, None, 1, f64::INFINITY, scratch);
         scratch.best[0].2
+    }
+}
+
+/// Sorts `v` by insertion: linear in its length for a nearly sorted `v`. The keys the
+/// lists sort are distinct, so the order is the one any sort gives.
+fn insertion_sort<T: Ord + Copy>(v: &mut [T]) {
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && v[j - 1] > x {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
     }
 }
 
