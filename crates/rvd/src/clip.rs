@@ -125,8 +125,8 @@ const EXTENDED_CACHE: usize = 16;
 /// it to a corner.
 ///
 /// A computed vertex is `Σ λ̂_m o_m` (`o_m` the corners' offsets) with barycentric
-/// coordinates `λ̂` that sum to one and may fall below zero by their error bound, at most
-/// [`MAX_VERTEX_ERROR`] (larger ones are recomputed exactly), so it lies within
+/// coordinates `λ̂` that sum to one up to rounding and may fall below zero by their error
+/// bound, at most [`MAX_VERTEX_ERROR`] (larger ones are recomputed exactly), so it lies within
 /// `ρ (1 + 6 MAX_VERTEX_ERROR)` of `c`, up to a rounding of order `ε R_T`; `ρ'` covers both
 /// ([`BALL_RELATIVE_SLACK`], [`BALL_ABSOLUTE_SLACK`] × `R_T`). Then `y·u ≤ c·u + ρ' ‖u‖` at
 /// every vertex `y`, and `d² − 2 (c·u + ρ' d) > margin` implies the half-plane filter's test
@@ -302,9 +302,9 @@ impl<const D: usize> Clipper<D> {
             }
             // Half-plane filter: f_ij(x) = d² − 2 (x − p_i)·(p_j − p_i); when it is clearly
             // positive at every vertex (beyond its error bound) the bisector cannot cut: the
-            // exact test would keep every vertex, so skip it. The triangle's ball decides
-            // most neighbours with one dot product (see [`TriangleBall`]), the vertices the
-            // rest.
+            // exact test would keep every vertex, so skip it. The triangle's ball settles
+            // some neighbours with one dot product (see [`TriangleBall`]); the vertices
+            // decide the rest.
             let margin = bounds.slack + 2.0 * FILTER_SLACK * d2;
             if ball.clears(&u, d2, margin) {
                 continue;
