@@ -257,31 +257,29 @@ impl<const D: usize> PolygonIntegrator<D> for DensityCvtIntegrator<'_> {
                 * piece.tri.area;
             let ys = [y0, prev.0, next.0];
             let rs = [r0, prev.1, next.1];
-            // ∫ λa λb = A (1 + δab) / 12; ∫ λa λb λc = A · a!b!c! · 2 / 5! per monomial.
+            // With R = Σ r_a, S = Σ y_a, T = Σ r_a y_a: ∫ λa λb = A (1 + δab) / 12 gives
+            // mass A R / 3 and moment A (R S + T) / 12; ∫ λa λb λc = A α! / 60 (α! the
+            // product of the factorials of the monomial's exponents, 1 + [a=b] + [b=c] +
+            // [a=c] + 2 [a=b=c]) summed over ordered triples gives
+            // 60 ∫ ρ |y|² / A = R (|S|² + Σ |y_a|²) + 2 T·S + 2 Σ r_a |y_a|².
             let rsum = rs[0] + rs[1] + rs[2];
             value.mass += area * rsum / 3.0;
+            let (mut ss, mut ts, mut qq, mut pp) = (0.0, 0.0, 0.0, 0.0);
             for d in 0..D {
                 let ysum = ys[0][d] + ys[1][d] + ys[2][d];
                 let diag = rs[0] * ys[0][d] + rs[1] * ys[1][d] + rs[2] * ys[2][d];
                 value.moment[d] += area * (rsum * ysum + diag) / 12.0;
+                let sq = [
+                    ys[0][d] * ys[0][d],
+                    ys[1][d] * ys[1][d],
+                    ys[2][d] * ys[2][d],
+                ];
+                ss += ysum * ysum;
+                ts += diag * ysum;
+                qq += sq[0] + sq[1] + sq[2];
+                pp += rs[0] * sq[0] + rs[1] * sq[1] + rs[2] * sq[2];
             }
-            let dot = |a: usize, b: usize| -> f64 { (0..D).map(|d| ys[a][d] * ys[b][d]).sum() };
-            let mut e = 0.0;
-            for a in 0..3 {
-                for b in 0..3 {
-                    for c in 0..3 {
-                        // Multiplicities of the monomial λa λb λc.
-                        let w = if a == b && b == c {
-                            6.0
-                        } else if a == b || b == c || a == c {
-                            2.0
-                        } else {
-                            1.0
-                        };
-                        e += rs[a] * dot(b, c) * w;
-                    }
-                }
-            }
+            let e = rsum * (ss + qq) + 2.0 * (ts + pp);
             value.energy += area * e / 60.0;
             prev = next;
         }
