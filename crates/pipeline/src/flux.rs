@@ -188,6 +188,30 @@ pub fn triangle_volume_defects(
     field: &dyn VelocityField,
     step: &StepSurfaces<'_>,
 ) -> Result<Vec<f64>, FluxError> {
+    Ok(step_fluxes(field, step, Defects::Wanted)?
+        .1
+        .expect("defects were asked for"))
+}
+
+/// Whether [`step_fluxes`] also forms the per-triangle defects.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Defects {
+    Wanted,
+    NotWanted,
+}
+
+/// The flux rates at the rule's instants summed over the triangles (the figures of
+/// [`step_volume_change`]) and, when wanted, the per-triangle defects of
+/// [`triangle_volume_defects`], from one evaluation of each triangle's flux at each instant
+/// (the field is the costly part). The rates are summed per chunk in triangle order and the
+/// chunks in order, as [`surface_flux`] sums them, so they are the same bits. Fails on the
+/// first triangle (in order) with a non-finite velocity at one of its quadrature points on
+/// any of the surfaces.
+fn step_fluxes(
+    field: &dyn VelocityField,
+    step: &StepSurfaces<'_>,
+    wanted: Defects,
+) -> Result<(FluxReport, Option<Vec<f64>>), FluxError> {
     let StepSurfaces {
         start,
         mid,
@@ -211,24 +235,34 @@ pub fn triangle_volume_defects(
         (0.5, 8.0 / 18.0),
         (0.5 + g, 5.0 / 18.0),
     ];
-    let per_chunk: Vec<Result<Vec<f64>, FluxError>> = start
+    /// One chunk's rates at start, mid and end, and its defects.
+    type Chunk = ([f64; 3], Vec<f64>);
+    let per_chunk: Vec<Result<Chunk, FluxError>> = start
         .triangles()
         .par_chunks(CHUNK)
         .enumerate()
         .map(|(chunk, tris)| {
-            let mut out = Vec::with_capacity(tris.len());
+            let mut rates = [0.0; 3];
+            let mut out = Vec::with_capacity(if wanted == Defects::Wanted {
+                tris.len()
+            } else {
+                0
+            });
             for (i, tri) in tris.iter().enumerate() {
                 let triangle = chunk * CHUNK + i;
                 let fail = |point| FluxError::NonFiniteVelocity { triangle, point };
                 let (c0, c1) = (corners(p0, tri), corners(p1, tri));
                 let f0 = triangle_flux(&quadrature, c0, field, t).map_err(fail)?;
                 let f1 = triangle_flux(&quadrature, c1, field, t + dt).map_err(fail)?;
+                rates[0] += f0;
+                rates[2] += f1;
                 // Corner paths x(s) = x0 + s b + s² c over the step (s from 0 to 1).
                 let (through, b, c) = match pm {
                     Some(pm) => {
                         let cm = corners(pm, tri);
                         let fm =
                             triangle_flux(&quadrature, cm, field, t + 0.5 * dt).map_err(fail)?;
+                        rates[1] += fm;
                         (
                             dt / 6.0 * (f0 + 4.0 * fm + f1),
                             [0, 1, 2].map(|k| -3.0 * c0[k] + 4.0 * cm[k] - c1[k]),
@@ -241,6 +275,9 @@ pub fn triangle_volume_defects(
                         [DVec3::ZERO; 3],
                     ),
                 };
+                if wanted == Defects::NotWanted {
+                    continue;
+                }
                 let swept: f64 = gauss
                     .iter()
                     .map(|&(s, w)| {
@@ -251,14 +288,41 @@ pub fn triangle_volume_defects(
                     .sum();
                 out.push(through - swept);
             }
-            Ok(out)
+            Ok((rates, out))
         })
         .collect();
-    let mut defects = Vec::with_capacity(start.triangle_count());
+    let mut rates = [0.0; 3];
+    let mut defects = match wanted {
+        Defects::Wanted => Some(Vec::with_capacity(start.triangle_count())),
+        Defects::NotWanted => None,
+    };
     for part in per_chunk {
-        defects.extend(part?);
+        let (r, d) = part?;
+        for (total, r) in rates.iter_mut().zip(r) {
+            *total += r;
+        }
+        if let Some(defects) = &mut defects {
+            defects.extend(d);
+        }
     }
-    Ok(defects)
+    let [rate_start, rate_mid, rate_end] = rates;
+    let report = match pm {
+        Some(_) => FluxReport {
+            rule: TimeRule::Simpson,
+            rate_start,
+            rate_mid: Some(rate_mid),
+            rate_end,
+            change: dt / 6.0 * (rate_start + 4.0 * rate_mid + rate_end),
+        },
+        None => FluxReport {
+            rule: TimeRule::Trapezoid,
+            rate_start,
+            rate_mid: None,
+            rate_end,
+            change: 0.5 * dt * (rate_start + rate_end),
+        },
+    };
+    Ok((report, defects))
 }
 
 /// One step's surfaces, as the flux integrals in time see them.
@@ -285,27 +349,17 @@ pub fn step_volume_change(
     field: &dyn VelocityField,
     step: &StepSurfaces<'_>,
 ) -> Result<FluxReport, FluxError> {
-    let (t, dt) = (step.t, step.dt);
-    let rate_start = surface_flux(step.start, field, t)?;
-    let rate_end = surface_flux(step.end, field, t + dt)?;
-    let rate_mid = match (step.rule, step.mid) {
-        (TimeRule::Simpson, Some(m)) => Some(surface_flux(m, field, t + 0.5 * dt)?),
-        _ => None,
-    };
-    let (rule, change) = match rate_mid {
-        Some(m) => (
-            TimeRule::Simpson,
-            dt / 6.0 * (rate_start + 4.0 * m + rate_end),
-        ),
-        None => (TimeRule::Trapezoid, 0.5 * dt * (rate_start + rate_end)),
-    };
-    Ok(FluxReport {
-        rule,
-        rate_start,
-        rate_mid,
-        rate_end,
-        change,
-    })
+    Ok(step_fluxes(field, step, Defects::NotWanted)?.0)
+}
+
+/// [`step_volume_change`] and [`triangle_volume_defects`] together, from one evaluation of
+/// the field per quadrature point (half the work of calling both).
+pub fn step_volume_change_and_defects(
+    field: &dyn VelocityField,
+    step: &StepSurfaces<'_>,
+) -> Result<(FluxReport, Vec<f64>), FluxError> {
+    let (report, defects) = step_fluxes(field, step, Defects::Wanted)?;
+    Ok((report, defects.expect("defects were asked for")))
 }
 
 #[cfg(test)]

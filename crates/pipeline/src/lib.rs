@@ -23,8 +23,8 @@ pub use config::{
     TrackerConfig, VolumeTarget,
 };
 pub use flux::{
-    FluxError, FluxReport, StepSurfaces, TimeRule, step_volume_change, surface_flux,
-    triangle_volume_defects,
+    FluxError, FluxReport, StepSurfaces, TimeRule, step_volume_change,
+    step_volume_change_and_defects, surface_flux, triangle_volume_defects,
 };
 pub use meniscus_fields::{Integrator, VelocityField};
 pub use meniscus_mesh::TriMesh;

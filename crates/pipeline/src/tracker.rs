@@ -18,7 +18,9 @@ use meniscus_volume::{
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Acceptance, RemeshRetry, SelfIntersectionCheck};
-use crate::flux::{FluxError, StepSurfaces, TimeRule, step_volume_change, triangle_volume_defects};
+use crate::flux::{
+    FluxError, StepSurfaces, TimeRule, step_volume_change, step_volume_change_and_defects,
+};
 use crate::remesh::{RemeshConfig, RemeshError, RemeshReport, remesh};
 use crate::report::{AttemptFailure, StageVolumes};
 use crate::sampling::{EdgeMetric, SamplingError, Sizing, adaptive_samples};
@@ -340,14 +342,17 @@ impl FrontTracker {
                         dt,
                         rule: time_rule,
                     };
-                    let flux = step_volume_change(field, &surfaces).map_err(flux_error)?;
-                    let defects = match config.volume_target {
+                    match config.volume_target {
                         VolumeTarget::LocalFlux { .. } => {
-                            Some(triangle_volume_defects(field, &surfaces).map_err(flux_error)?)
+                            let (flux, defects) = step_volume_change_and_defects(field, &surfaces)
+                                .map_err(flux_error)?;
+                            (Some(flux), Some(defects))
                         }
-                        _ => None,
-                    };
-                    (Some(flux), defects)
+                        _ => (
+                            Some(step_volume_change(field, &surfaces).map_err(flux_error)?),
+                            None,
+                        ),
+                    }
                 }
             },
             _ => (None, None),

@@ -11,7 +11,7 @@ use meniscus_mesh::TriMesh;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_pipeline::{
     FluxError, FrontTracker, StepSurfaces, TimeRule, TrackerConfig, TrackerError, VolumeTarget,
-    step_volume_change, surface_flux, triangle_volume_defects,
+    step_volume_change, step_volume_change_and_defects, surface_flux, triangle_volume_defects,
 };
 use meniscus_volume::VolumeConfig;
 
@@ -513,4 +513,38 @@ fn local_flux_target_keeps_the_volume_with_a_smaller_global_offset() {
         local_offset < 0.5 * flux_offset,
         "global offsets: local flux {local_offset:e}, flux {flux_offset:e}"
     );
+}
+
+/// The one-pass figures of a step are those of the separate integrals, bit for bit: its rates
+/// are [`surface_flux`] on each surface (summed in the same order), its defects those of
+/// [`triangle_volume_defects`], under both rules and with more triangles than one chunk.
+#[test]
+fn one_pass_flux_and_defects_are_the_separate_integrals() {
+    let field = EnrightField::try_new(EnrightConfig::default()).expect("field");
+    let mesh = icosphere(DVec3::splat(0.35), 0.15, 16);
+    assert!(mesh.triangle_count() > 2048, "several chunks");
+    let (t, dt) = (0.4, 0.02);
+    let (mid, end) = advected_states(&mesh, &field, t, dt);
+    for rule in [TimeRule::Simpson, TimeRule::Trapezoid] {
+        let step = surfaces(&mesh, &mid, &end, t, dt, rule);
+        let (report, defects) = step_volume_change_and_defects(&field, &step).expect("flux");
+        assert_eq!(
+            report.rate_start,
+            surface_flux(&mesh, &field, t).expect("start")
+        );
+        assert_eq!(
+            report.rate_end,
+            surface_flux(&end, &field, t + dt).expect("end")
+        );
+        let mid_rate = surface_flux(&mid, &field, t + 0.5 * dt).expect("mid");
+        match rule {
+            TimeRule::Simpson => assert_eq!(report.rate_mid, Some(mid_rate)),
+            TimeRule::Trapezoid => assert_eq!(report.rate_mid, None),
+        }
+        assert_eq!(report, step_volume_change(&field, &step).expect("flux"));
+        assert_eq!(
+            defects,
+            triangle_volume_defects(&field, &step).expect("defects")
+        );
+    }
 }
