@@ -143,6 +143,12 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             .collect()
     }
 
+    /// The most triangles one block of [`Self::fold_blocks`] visits: a size hint for its
+    /// accumulators (a block's pieces are a small multiple of its triangles).
+    pub fn block_triangles(&self) -> usize {
+        BLOCK_TRIANGLES.min(self.surface.triangle_count())
+    }
+
     /// Mass, centroid, energy and gradient of every cell in one pass (no density).
     pub fn cvt(&self) -> CvtMoments<D> {
         CvtMoments::from_cells(self.seeds(), self.integrate(&CvtIntegrator))

@@ -41,11 +41,14 @@ pub struct Diagram<'s, const D: usize> {
 impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     /// Computes and stores every piece (memory: about 100 bytes per piece).
     pub fn diagram(&self) -> Diagram<'s, D> {
+        // Room for a block's pieces from the start (growing by doubling copies each list
+        // about once more): about three pieces per triangle, of about five vertices.
+        let pieces_per_block = 3 * self.block_triangles();
         let blocks: Vec<(Vec<StoredPiece>, Vec<StoredVertex>)> = (0..self.block_count())
             .into_par_iter()
             .map_init(crate::clip::Clipper::<D>::new, |clipper, b| {
-                let mut pieces = Vec::new();
-                let mut vertices = Vec::new();
+                let mut pieces = Vec::with_capacity(pieces_per_block);
+                let mut vertices = Vec::with_capacity(5 * pieces_per_block);
                 self.visit_block(b, clipper, |p| {
                     pieces.push(StoredPiece {
                         triangle: p.tri.index,
@@ -70,8 +73,8 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                 (pieces, vertices)
             })
             .collect();
-        let mut pieces = Vec::new();
-        let mut vertices = Vec::new();
+        let mut pieces = Vec::with_capacity(blocks.iter().map(|b| b.0.len()).sum());
+        let mut vertices = Vec::with_capacity(blocks.iter().map(|b| b.1.len()).sum());
         for (bp, bv) in blocks {
             let offset = vertices.len() as u32;
             pieces.extend(bp.into_iter().map(|mut p| {

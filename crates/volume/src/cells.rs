@@ -84,7 +84,6 @@ struct Segment {
 }
 
 /// What the traversal gathers from one block of triangles, flat and in traversal order.
-#[derive(Default)]
 struct BlockSums {
     /// Per piece: its seed, six times its cone volume, its share of the sources (0 without).
     pieces: Vec<(u32, f64, f64)>,
@@ -92,6 +91,31 @@ struct BlockSums {
     segments: Vec<(u32, Segment)>,
     /// Jacobian terms `(seed, vertex, value)`, with repeats.
     jacobian: Vec<(u32, u32, f64)>,
+}
+
+/// Pieces per triangle, bisector edges per piece and Jacobian terms per piece a block's lists
+/// are first sized for: a little above the mean, so that few blocks grow a list. A cell of
+/// a remeshed surface covers a few triangles: the dual's triangles hold about three pieces
+/// each (one per corner) of two bisector edges; three corners per piece.
+const PIECES_PER_TRIANGLE: usize = 4;
+const SEGMENTS_PER_PIECE: usize = 2;
+const TERMS_PER_PIECE: usize = 3;
+
+impl BlockSums {
+    /// Empty lists with room for the pieces of `triangles` triangles (Jacobian terms only
+    /// when they are gathered).
+    fn with_capacity(triangles: usize, jacobian: bool) -> Self {
+        let pieces = PIECES_PER_TRIANGLE * triangles;
+        Self {
+            pieces: Vec::with_capacity(pieces),
+            segments: Vec::with_capacity(SEGMENTS_PER_PIECE * pieces),
+            jacobian: Vec::with_capacity(if jacobian {
+                TERMS_PER_PIECE * pieces
+            } else {
+                0
+            }),
+        }
+    }
 }
 
 /// What one surface's pieces contribute, gathered per block.
@@ -165,9 +189,13 @@ pub(crate) fn gather(
         jacobian,
         sources,
     };
-    let blocks = rvd.fold_blocks(BlockSums::default, |sums, piece| {
-        integrator.add_piece(piece, sums)
-    });
+    // Sized for the block from the start: growing these lists by doubling copied each of
+    // them about once more.
+    let per_block = rvd.block_triangles();
+    let blocks = rvd.fold_blocks(
+        || BlockSums::with_capacity(per_block, jacobian.is_some()),
+        |sums, piece| integrator.add_piece(piece, sums),
+    );
     let n = seeds.len();
     // Cone volumes and sources: a partial sum per block and seed, added in block order.
     let mut six_cone = vec![0.0; n];
@@ -285,7 +313,7 @@ fn finish_cell(
     let mut neighbours: Vec<u32> = segments.iter().map(|s| s.1.neighbour).collect();
     neighbours.dedup();
     // Each pair is kept by its smaller seed.
-    let mut pairs = Vec::new();
+    let mut pairs = Vec::with_capacity(neighbours.len());
     let mut g = segments.partition_point(|s| s.1.neighbour as usize <= seed);
     while g < segments.len() {
         let j = segments[g].1.neighbour;
@@ -297,7 +325,7 @@ fn finish_cell(
         pairs.push(pair_side(j, m, &segments[g..h]));
         g = h;
     }
-    let mut row: Vec<(u32, f64)> = Vec::new();
+    let mut row: Vec<(u32, f64)> = Vec::with_capacity(if jacobian { terms.len() } else { 0 });
     if jacobian {
         // Stable: repeats of a vertex add up in traversal order.
         terms.sort_by_key(|e| e.1);
