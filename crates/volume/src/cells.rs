@@ -7,6 +7,8 @@
 //! per cell), then grouped by seed in block order (so the result does not depend on the
 //! number of threads) and finished per cell in parallel.
 
+use std::ops::Range;
+
 use glam::DVec3;
 use meniscus_rvd::{EdgeSupport, Piece, RestrictedVoronoi, VertexLabel};
 use rayon::prelude::*;
@@ -32,10 +34,11 @@ pub(crate) struct PairSide {
     /// `Σ (u − m) × (w − m)` over the pair's segments `u → w`, with `m` the midpoint of the
     /// two seeds: twice the area vector of the arcs as an open chain about `m`.
     pub twice_area: DVec3,
-    /// Points where an arc starts (in segment order).
-    pub starts: Vec<ArcEnd>,
-    /// Points where an arc ends (in segment order).
-    pub ends: Vec<ArcEnd>,
+    /// Points where an arc starts (in segment order): a range of the cell's
+    /// [`CellSide::arc_ends`].
+    pub starts: Range<u32>,
+    /// Points where an arc ends (in segment order), a range of the same list.
+    pub ends: Range<u32>,
 }
 
 /// What one surface contributes to one cell.
@@ -46,6 +49,9 @@ pub(crate) struct CellSide {
     /// The walls with every neighbour `j > i` whose bisector the cell's pieces touch, sorted
     /// by neighbour.
     pub pairs: Vec<PairSide>,
+    /// The arc ends of every pair, each pair's starts then its ends (one list per cell, not
+    /// two per pair: most pairs hold one start and one end).
+    pub arc_ends: Vec<ArcEnd>,
     /// Every seed whose bisector the cell's pieces touch (smaller indices too), sorted.
     pub neighbours: Vec<u32>,
     /// Jacobian row (only for `S_new`, when asked): `(vertex k, ∂V_i/∂d_k)` sorted by vertex,
@@ -315,6 +321,8 @@ fn finish_cell(
     // Each pair is kept by its smaller seed.
     let mut pairs = Vec::with_capacity(neighbours.len());
     let mut g = segments.partition_point(|s| s.1.neighbour as usize <= seed);
+    let mut arc_ends = Vec::with_capacity(2 * (segments.len() - g));
+    let mut scratch = PairScratch::default();
     while g < segments.len() {
         let j = segments[g].1.neighbour;
         let mut h = g + 1;
@@ -322,7 +330,13 @@ fn finish_cell(
             h += 1;
         }
         let m = 0.5 * (seeds[seed] + seeds[j as usize]);
-        pairs.push(pair_side(j, m, &segments[g..h]));
+        pairs.push(pair_side(
+            j,
+            m,
+            &segments[g..h],
+            &mut arc_ends,
+            &mut scratch,
+        ));
         g = h;
     }
     let mut row: Vec<(u32, f64)> = Vec::with_capacity(if jacobian { terms.len() } else { 0 });
@@ -339,6 +353,7 @@ fn finish_cell(
     CellSide {
         cone: six_cone / 6.0,
         pairs,
+        arc_ends,
         neighbours,
         jacobian: row,
         source,
@@ -364,15 +379,34 @@ fn segment_end(label: VertexLabel, tri: [u32; 3], at_start: bool) -> SegmentEnd 
     }
 }
 
-/// Area vector and arc ends of one pair's segments. A mesh-edge point where one segment ends
-/// and another starts is inside an arc; a mesh-edge point left unpaired is on the surface
-/// boundary and ends an arc there.
-fn pair_side(neighbour: u32, m: DVec3, segments: &[(u32, Segment)]) -> PairSide {
+/// Lists [`pair_side`] fills and empties again, kept from pair to pair of one cell.
+#[derive(Default)]
+struct PairScratch {
+    starts: Vec<ArcEnd>,
+    ends: Vec<ArcEnd>,
+    /// (edge key, is an end, segment order, point)
+    edge_points: Vec<((u32, u32), bool, usize, DVec3)>,
+}
+
+/// Area vector and arc ends of one pair's segments, the ends appended to `arc_ends` (starts,
+/// then ends). A mesh-edge point where one segment ends and another starts is inside an arc;
+/// a mesh-edge point left unpaired is on the surface boundary and ends an arc there.
+fn pair_side(
+    neighbour: u32,
+    m: DVec3,
+    segments: &[(u32, Segment)],
+    arc_ends: &mut Vec<ArcEnd>,
+    scratch: &mut PairScratch,
+) -> PairSide {
     let mut twice_area = DVec3::ZERO;
-    let mut starts = Vec::new();
-    let mut ends = Vec::new();
-    // (edge key, is an end, segment order, point)
-    let mut edge_points: Vec<((u32, u32), bool, usize, DVec3)> = Vec::new();
+    let PairScratch {
+        starts,
+        ends,
+        edge_points,
+    } = scratch;
+    starts.clear();
+    ends.clear();
+    edge_points.clear();
     for (k, (_, s)) in segments.iter().enumerate() {
         twice_area += (s.from - m).cross(s.to - m);
         match s.start {
@@ -419,11 +453,15 @@ fn pair_side(neighbour: u32, m: DVec3, segments: &[(u32, Segment)]) -> PairSide 
             g = h;
         }
     }
+    let first = arc_ends.len() as u32;
+    arc_ends.extend_from_slice(starts);
+    let middle = arc_ends.len() as u32;
+    arc_ends.extend_from_slice(ends);
     PairSide {
         neighbour,
         twice_area,
-        starts,
-        ends,
+        starts: first..middle,
+        ends: middle..arc_ends.len() as u32,
     }
 }
 

@@ -396,16 +396,17 @@ impl<'a> Evaluator<'a> {
         let mut value = new.cone - adv.cone;
         let mut walls = Vec::with_capacity(new.pairs.len().max(adv.pairs.len()));
         let mut counts = ClosingCounts::default();
-        // Every neighbour j > i with an arc on either surface, in increasing order.
-        let mut neighbours: Vec<u32> = new
-            .pairs
-            .iter()
-            .chain(&adv.pairs)
-            .map(|p| p.neighbour)
-            .collect();
-        neighbours.sort_unstable();
-        neighbours.dedup();
-        for j in neighbours {
+        // Every neighbour j > i with an arc on either surface, in increasing order: the
+        // union of the two surfaces' pair lists, each sorted by neighbour.
+        let (mut a, mut b) = (new.pairs.iter().peekable(), adv.pairs.iter().peekable());
+        while let Some(j) = match (a.peek(), b.peek()) {
+            (Some(p), Some(q)) => Some(p.neighbour.min(q.neighbour)),
+            (Some(p), None) => Some(p.neighbour),
+            (None, Some(q)) => Some(q.neighbour),
+            (None, None) => None,
+        } {
+            a.next_if(|p| p.neighbour == j);
+            b.next_if(|q| q.neighbour == j);
             let (w, c) = wall_volume(input, i, j as usize, &mut between);
             value += w;
             counts.add(&c);

@@ -140,16 +140,20 @@ impl<'a> SurfaceView<'a> {
     /// The arc ends of `(i, c)` seen from cell `i` (the smaller seed stores the pair; seen
     /// from the larger one, every arc runs backwards, so starts and ends swap).
     fn ends(&self, i: usize, c: usize) -> Ends<'a> {
+        let (lo, hi) = (i.min(c), i.max(c));
+        let Some(p) = self.pair(lo, hi) else {
+            return NO_ENDS;
+        };
+        let list = &self.cells[lo].arc_ends;
+        let range = |r: &std::ops::Range<u32>| &list[r.start as usize..r.end as usize];
+        let (starts, ends) = (range(&p.starts), range(&p.ends));
         if i < c {
-            self.pair(i, c).map_or(NO_ENDS, |p| Ends {
-                starts: &p.starts,
-                ends: &p.ends,
-            })
+            Ends { starts, ends }
         } else {
-            self.pair(c, i).map_or(NO_ENDS, |p| Ends {
-                starts: &p.ends,
-                ends: &p.starts,
-            })
+            Ends {
+                starts: ends,
+                ends: starts,
+            }
         }
     }
 }
@@ -233,20 +237,51 @@ fn along_edges(new: Ends<'_>, adv: Ends<'_>, m: DVec3) -> Option<DVec3> {
     }
     let mut twice = DVec3::ZERO;
     for (from, to) in [(new.starts, adv.starts), (adv.ends, new.ends)] {
-        let mut used = vec![false; to.len()];
+        let mut used = Taken::of(to.len());
         for a in from {
             let third = a.third?;
             let k = nearest(
                 to.iter()
                     .enumerate()
-                    .filter(|(k, b)| !used[*k] && b.third == Some(third)),
+                    .filter(|(k, b)| !used.get(*k) && b.third == Some(third)),
                 a.point,
             )?;
-            used[k] = true;
+            used.set(k);
             twice += segment(m, a.point, to[k].point);
         }
     }
     Some(twice)
+}
+
+/// Which of `n` candidates are taken: a bit mask up to 64 of them (a wall has a few arc
+/// ends, so the common case allocates nothing), flags beyond.
+enum Taken {
+    Mask(u64),
+    Flags(Vec<bool>),
+}
+
+impl Taken {
+    fn of(n: usize) -> Self {
+        if n <= 64 {
+            Taken::Mask(0)
+        } else {
+            Taken::Flags(vec![false; n])
+        }
+    }
+
+    fn get(&self, k: usize) -> bool {
+        match self {
+            Taken::Mask(mask) => mask >> k & 1 == 1,
+            Taken::Flags(flags) => flags[k],
+        }
+    }
+
+    fn set(&mut self, k: usize) {
+        match self {
+            Taken::Mask(mask) => *mask |= 1 << k,
+            Taken::Flags(flags) => flags[k] = true,
+        }
+    }
 }
 
 /// Rule 3: each negative point to the nearest positive one left, straight; and the number of
