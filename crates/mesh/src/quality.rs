@@ -106,6 +106,25 @@ pub fn angles_deg(corners: [DVec3; 3]) -> [f64; 3] {
     TriangleQuality::of(corners).angles_deg
 }
 
+/// The smallest corner angle of any triangle of `mesh`, in degrees: what a check against an
+/// angle bound needs, without a whole [`QualityReport`]. Triangles with an out-of-range
+/// index are left out, as there; NaN when any angle is NaN (non-finite positions); infinity
+/// for a mesh without (measurable) triangles.
+pub fn smallest_angle_deg(mesh: &TriMesh) -> f64 {
+    let positions = mesh.positions();
+    mesh.triangles()
+        .iter()
+        .filter_map(|tri| {
+            let corner = |k: usize| positions.get(tri[k] as usize).copied();
+            Some([corner(0)?, corner(1)?, corner(2)?])
+        })
+        .flat_map(angles_deg)
+        .fold(
+            f64::INFINITY,
+            |lo, a| if a.is_nan() || a < lo { a } else { lo },
+        )
+}
+
 /// The quality of a whole mesh: angle, radius-ratio, Frey–Borouchaki, edge-length and valence
 /// statistics. Means are over triangles (edges, vertices), each counted once, summed in index
 /// order. Angles in degrees, shares in percent.

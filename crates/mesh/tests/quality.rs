@@ -4,7 +4,9 @@ use std::f64::consts::SQRT_2;
 
 use glam::{DQuat, DVec3};
 use meniscus_mesh::generators::{BumpyBlobParams, TorusParams, bumpy_blob, icosphere, torus};
-use meniscus_mesh::quality::{TriangleQuality, angles_deg, frey_borouchaki, radius_ratio};
+use meniscus_mesh::quality::{
+    TriangleQuality, angles_deg, frey_borouchaki, radius_ratio, smallest_angle_deg,
+};
 use meniscus_mesh::{Adjacency, QualityReport, TriMesh};
 
 const TOLERANCE: f64 = 1e-12;
@@ -276,4 +278,33 @@ fn both_paths_agree_on_other_shapes() {
             QualityReport::of(mesh)
         );
     }
+}
+
+/// The smallest angle alone is the report's, on a mesh and on a soup with a broken triangle;
+/// NaN positions make it NaN (a bound check must not pass them), no triangle makes it infinite.
+#[test]
+fn smallest_angle_is_the_reports_and_keeps_nan() {
+    let blob = bumpy_blob(&BumpyBlobParams {
+        radial_noise: 0.4,
+        tangential_noise: 0.3,
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(
+        smallest_angle_deg(&blob),
+        QualityReport::of(&blob).min_angle_deg
+    );
+    let broken = TriMesh::new_unchecked(
+        vec![DVec3::ZERO, DVec3::X, 2.0 * DVec3::Y],
+        vec![[0, 1, 2], [0, 1, 7]],
+    );
+    assert_eq!(
+        smallest_angle_deg(&broken),
+        QualityReport::of(&broken).min_angle_deg
+    );
+    let mut nan = blob.clone();
+    nan.positions_mut()[3].x = f64::NAN;
+    assert!(smallest_angle_deg(&nan).is_nan());
+    let empty = TriMesh::new_unchecked(vec![DVec3::ZERO], vec![]);
+    assert_eq!(smallest_angle_deg(&empty), f64::INFINITY);
 }

@@ -237,8 +237,13 @@ pub struct Acceptance {
     /// bends within a cell, and the next step's sampling cannot undo that. Costs one BVH
     /// query per triangle (see [`crate::PhaseTimings::acceptance`]).
     pub self_intersections: SelfIntersectionCheck,
-    /// Refuse a surface with an angle below this, in degrees (default `None`: no bound).
+    /// Refuse a surface with an angle below this, in degrees (default `None`: no bound); a
+    /// step whose every attempt is refused fails.
     pub min_angle_deg: Option<f64>,
+    /// What a step does with a final surface whose smallest angle is below the quality
+    /// guard's [`QualityGuard::min_angle_deg`] (default
+    /// [`BelowGuardAngle::RetryKeepingBest`]; no effect without a guard).
+    pub below_guard_angle: BelowGuardAngle,
 }
 
 impl Default for Acceptance {
@@ -246,8 +251,26 @@ impl Default for Acceptance {
         Self {
             self_intersections: SelfIntersectionCheck::Refuse,
             min_angle_deg: None,
+            below_guard_angle: BelowGuardAngle::RetryKeepingBest,
         }
     }
+}
+
+/// What a step does with a final surface below its quality guard's smallest angle.
+///
+/// The guard's rounds resume the CVT from its dual, and can settle in the same local minimum
+/// round after round (the Enright run at step 218, about 25° four times); or the volume stage
+/// can move a vertex of a triangle just above the angle to just below it. Another draw of the
+/// sampling starts from elsewhere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BelowGuardAngle {
+    /// Keep it.
+    Keep,
+    /// Remesh from the retries' draws ([`RemeshRetry`]) and keep the first final surface that
+    /// reaches the angle, or else, when every attempt falls short or fails, the one with the
+    /// largest smallest angle: a shortfall alone never fails the step. The attempts are
+    /// reported ([`crate::AttemptFailure::BelowGuardAngle`]), all but the kept one.
+    RetryKeepingBest,
 }
 
 /// Whether a step checks its final surface for self-intersections.

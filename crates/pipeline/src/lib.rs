@@ -19,8 +19,8 @@ pub mod sampling;
 mod tracker;
 
 pub use config::{
-    Acceptance, InvariantChecks, RemeshRetry, RemeshingConfig, SelfIntersectionCheck,
-    TrackerConfig, VolumeTarget,
+    Acceptance, BelowGuardAngle, InvariantChecks, RemeshRetry, RemeshingConfig,
+    SelfIntersectionCheck, TrackerConfig, VolumeTarget,
 };
 pub use flux::{
     FluxError, FluxReport, StepSurfaces, TimeRule, step_volume_change,

@@ -10,7 +10,7 @@ use glam::DVec3;
 use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Dimension, optimise_on};
 use meniscus_mesh::Adjacency;
 use meniscus_mesh::TriMesh;
-use meniscus_mesh::quality::angles_deg;
+use meniscus_mesh::quality::{angles_deg, smallest_angle_deg};
 use meniscus_rvd::{Point, RvdConfig, RvdError};
 use meniscus_topology::{ConformationConfig, DualError, FixReport, conform, dual_surface};
 use serde::{Deserialize, Serialize};
@@ -206,14 +206,14 @@ fn remesh_on<const D: usize>(
         };
         // Each round resumes from the previous round's dual; the dual with the largest
         // smallest angle is kept (`latest` holds the previous one when it was not).
-        let mut best_angle = min_angle_deg(&mesh);
+        let mut best_angle = smallest_angle_deg(&mesh);
         let mut latest: Option<TriMesh> = None;
         while best_angle < guard.min_angle_deg && guard_rounds.len() < guard.max_rounds {
             guard_rounds.push(best_angle);
             let from = relax_small_angles(latest.as_ref().unwrap_or(&mesh), guard.min_angle_deg);
             let (m, c, _) =
                 optimise_and_dualise(domain, &from, &resumed, &config.conformation, &mut timings)?;
-            let angle = min_angle_deg(&m);
+            let angle = smallest_angle_deg(&m);
             if angle > best_angle {
                 best_angle = angle;
                 mesh = m;
@@ -240,14 +240,6 @@ fn remesh_on<const D: usize>(
         seeds: seeds_out,
         report,
     })
-}
-
-/// The smallest angle of any triangle of `mesh`, in degrees (the guard needs only this, not
-/// a whole quality report).
-fn min_angle_deg(mesh: &TriMesh) -> f64 {
-    (0..mesh.triangle_count())
-        .flat_map(|t| angles_deg(mesh.triangle_corners(t)))
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The vertices of `mesh`, those of every triangle with an angle below `min_angle_deg` moved
@@ -361,7 +353,7 @@ mod tests {
             let expected = if bad[v] { mean } else { positions[v] };
             assert_eq!(moved[v], expected, "vertex {v}");
         }
-        assert!(min_angle_deg(&mesh) < 30.0);
+        assert!(smallest_angle_deg(&mesh) < 30.0);
         assert_eq!(relax_small_angles(&mesh, 0.0), positions);
     }
 }

@@ -110,8 +110,8 @@ pub struct StepReport {
     pub remesh: Option<RemeshReport>,
     /// The local volume optimisation, when it ran.
     pub volume_optimisation: Option<VolumeReport>,
-    /// Why each failed remeshing attempt of the step failed, in order (empty when the first
-    /// attempt was kept; see [`crate::config::RemeshRetry`]).
+    /// Why each remeshing attempt of the step that was not kept failed, in order (empty when
+    /// the first attempt was kept; see [`crate::config::RemeshRetry`]).
     pub retries: Vec<AttemptFailure>,
     /// The CVT dimension of the kept remeshing attempt (a retry of an anisotropic one may
     /// weaken it, [`crate::config::RemeshRetry`]), when the step remeshed.
@@ -142,6 +142,12 @@ pub enum AttemptFailure {
         /// Its smallest angle, in degrees.
         min_angle_deg: f64,
     },
+    /// The final surface has an angle below the quality guard's
+    /// ([`crate::config::BelowGuardAngle::RetryKeepingBest`]) and another attempt was kept.
+    BelowGuardAngle {
+        /// Its smallest angle, in degrees.
+        min_angle_deg: f64,
+    },
 }
 
 impl std::fmt::Display for AttemptFailure {
@@ -161,6 +167,12 @@ impl std::fmt::Display for AttemptFailure {
             ),
             AttemptFailure::SmallAngle { min_angle_deg } => {
                 write!(f, "smallest angle {min_angle_deg:.3} deg")
+            }
+            AttemptFailure::BelowGuardAngle { min_angle_deg } => {
+                write!(
+                    f,
+                    "smallest angle {min_angle_deg:.3} deg, below the quality guard's"
+                )
             }
         }
     }

@@ -9,7 +9,7 @@ use std::time::Instant;
 use glam::DVec3;
 use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
-use meniscus_mesh::quality::{QualityReport, angles_deg};
+use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_topology::self_intersections;
 use meniscus_volume::{
@@ -17,7 +17,7 @@ use meniscus_volume::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Acceptance, RemeshRetry, SelfIntersectionCheck};
+use crate::config::{Acceptance, BelowGuardAngle, RemeshRetry, SelfIntersectionCheck};
 use crate::flux::{
     FluxError, StepSurfaces, TimeRule, step_volume_change, step_volume_change_and_defects,
 };
@@ -414,6 +414,14 @@ impl FrontTracker {
                     accept: &config.retry.accept,
                     step,
                 };
+                let guard_angle = match config.retry.accept.below_guard_angle {
+                    BelowGuardAngle::Keep => None,
+                    BelowGuardAngle::RetryKeepingBest => {
+                        config.remesh.quality_guard.map(|g| g.min_angle_deg)
+                    }
+                };
+                // The attempt with the largest smallest angle of those below `guard_angle`.
+                let mut best_short: Option<ShortAttempt> = None;
                 let mut attempt = 0;
                 let (mesh, done) = loop {
                     let started = Instant::now();
@@ -445,28 +453,51 @@ impl FrontTracker {
                         remesh: &attempt_config,
                         ..inputs
                     };
-                    let outcome = run_attempt(&inputs, &seeds)?;
-                    match outcome {
+                    let error = match run_attempt(&inputs, &seeds)? {
                         Ok((mesh, done)) => {
-                            timings.prepare = done.remesh.timings.prepare;
-                            timings.cvt = done.remesh.timings.cvt;
-                            timings.conformation = done.remesh.timings.conformation;
-                            timings.dual = done.remesh.timings.dual;
-                            timings.volume = done.volume_seconds;
-                            timings.measure += done.measure_seconds;
-                            timings.acceptance = done.acceptance_seconds;
-                            dimension = Some(attempt_config.cvt.dimension);
-                            break (mesh, done);
+                            let angle = guard_angle.map(|_| smallest_angle_deg(&mesh));
+                            match guard_angle.zip(angle) {
+                                Some((bound, angle)) if falls_short(angle, bound) => {
+                                    let failure = AttemptFailure::BelowGuardAngle {
+                                        min_angle_deg: angle,
+                                    };
+                                    retries.push(failure.clone());
+                                    if best_short.as_ref().is_none_or(|b| angle > b.angle) {
+                                        best_short = Some(ShortAttempt {
+                                            angle,
+                                            mesh,
+                                            done,
+                                            dimension: attempt_config.cvt.dimension,
+                                            report_index: retries.len() - 1,
+                                            seconds: started.elapsed().as_secs_f64(),
+                                        });
+                                    }
+                                    TrackerError::Refused { step, failure }
+                                }
+                                _ => {
+                                    keep_timings(&mut timings, &done);
+                                    dimension = Some(attempt_config.cvt.dimension);
+                                    break (mesh, done);
+                                }
+                            }
                         }
                         Err((failure, error)) => {
-                            timings.retried += started.elapsed().as_secs_f64();
                             retries.push(failure);
-                            if attempt >= config.retry.max_retries {
-                                return Err(error);
-                            }
-                            attempt += 1;
+                            error
                         }
+                    };
+                    timings.retried += started.elapsed().as_secs_f64();
+                    if attempt >= config.retry.max_retries {
+                        let Some(best) = best_short else {
+                            return Err(error);
+                        };
+                        retries.remove(best.report_index);
+                        timings.retried -= best.seconds;
+                        keep_timings(&mut timings, &best.done);
+                        dimension = Some(best.dimension);
+                        break (best.mesh, best.done);
                     }
+                    attempt += 1;
                 };
                 (mesh, Some(done))
             }
@@ -620,6 +651,30 @@ struct KeptAttempt {
     acceptance_seconds: f64,
 }
 
+/// An attempt whose final surface fell short of the quality guard's angle, kept in case no
+/// later one reaches it.
+struct ShortAttempt {
+    angle: f64,
+    mesh: TriMesh,
+    done: KeptAttempt,
+    dimension: Dimension,
+    /// Its failure's index in the step's list of retries.
+    report_index: usize,
+    /// Its wall time (counted as retried until it is kept).
+    seconds: f64,
+}
+
+/// The phase times of the kept attempt `done`, into the step's `timings`.
+fn keep_timings(timings: &mut PhaseTimings, done: &KeptAttempt) {
+    timings.prepare = done.remesh.timings.prepare;
+    timings.cvt = done.remesh.timings.cvt;
+    timings.conformation = done.remesh.timings.conformation;
+    timings.dual = done.remesh.timings.dual;
+    timings.volume = done.volume_seconds;
+    timings.measure += done.measure_seconds;
+    timings.acceptance = done.acceptance_seconds;
+}
+
 /// An attempt that failed in a way another draw of the seeds may avoid: why (for the
 /// report), and the step's error should it be the last attempt.
 type Retryable = (AttemptFailure, TrackerError);
@@ -720,15 +775,18 @@ fn refusal(mesh: &TriMesh, accept: &Acceptance) -> Option<AttemptFailure> {
         }
     }
     if let Some(bound) = accept.min_angle_deg {
-        let min_angle_deg = (0..mesh.triangle_count())
-            .flat_map(|t| angles_deg(mesh.triangle_corners(t)))
-            .fold(f64::INFINITY, f64::min);
-        // NaN angles (degenerate triangles) are refused too.
-        if min_angle_deg.is_nan() || min_angle_deg < bound {
+        let min_angle_deg = smallest_angle_deg(mesh);
+        if falls_short(min_angle_deg, bound) {
             return Some(AttemptFailure::SmallAngle { min_angle_deg });
         }
     }
     None
+}
+
+/// Whether a surface's smallest angle falls short of a bound: a NaN angle (non-finite
+/// positions) always does.
+fn falls_short(angle_deg: f64, bound_deg: f64) -> bool {
+    angle_deg.is_nan() || angle_deg < bound_deg
 }
 
 /// The surface a tracker starts or resumes from: closed, oriented, manifold, enclosing a
@@ -774,6 +832,16 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
                 field: "remeshing.retry.anisotropy_per_retry",
                 expected: "finite and > 0",
             });
+        }
+        // No triangle's smallest angle exceeds 60 degrees: a larger bound (or NaN) would
+        // send every step through all its guard rounds and retries.
+        if let Some(guard) = &remeshing.remesh.quality_guard {
+            if !(guard.min_angle_deg >= 0.0 && guard.min_angle_deg <= 60.0) {
+                return Err(TrackerError::InvalidConfig {
+                    field: "remeshing.remesh.quality_guard.min_angle_deg",
+                    expected: "in [0, 60] degrees",
+                });
+            }
         }
         if remeshing.remesh.cvt.density != Density::Uniform {
             return Err(TrackerError::InvalidConfig {

@@ -6,8 +6,9 @@ use meniscus_fields::{RigidRotationConfig, RigidRotationField};
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
-    AttemptFailure, EdgeBounds, EdgeMetric, FrontTracker, RemeshingConfig, SamplingError,
-    SelfIntersectionCheck, Sizing, StepReport, TrackerConfig, TrackerError, adaptive_samples,
+    AttemptFailure, BelowGuardAngle, EdgeBounds, EdgeMetric, FrontTracker, QualityGuard,
+    RemeshingConfig, SamplingError, SelfIntersectionCheck, Sizing, StepReport, TrackerConfig,
+    TrackerError, adaptive_samples,
 };
 
 fn sphere() -> TriMesh {
@@ -201,6 +202,58 @@ fn refused_attempts_are_retried_until_one_is_accepted() {
     assert!(kept.timings.retried > 0.0);
 }
 
+/// Below the quality guard's angle an attempt is retried, but the shortfall never fails the
+/// step. With an angle no dual reaches, every attempt falls short and the step keeps the one
+/// with the largest smallest angle (a jittered draw: the first remeshing of the ellipsoid is
+/// its worst), reporting the others in order; with `Keep`, the first attempt stays. A guard
+/// angle the first attempt reaches leaves the step as it is with `Keep`, bit for bit.
+#[test]
+fn attempts_below_the_guard_angle_are_retried_and_the_best_kept() {
+    let guarded = |angle: f64, below: BelowGuardAngle| {
+        config_with(move |r| {
+            r.retry.max_retries = 3;
+            // No rounds: each attempt's dual is the plain CVT's.
+            r.remesh.quality_guard = Some(QualityGuard {
+                min_angle_deg: angle,
+                max_rounds: 0,
+                ..QualityGuard::default()
+            });
+            r.retry.accept.below_guard_angle = below;
+        })
+    };
+    let (first, report) = first_step(ellipsoid(), guarded(59.0, BelowGuardAngle::Keep));
+    let report = report.expect("step");
+    assert!(report.retries.is_empty());
+    let first_angle = report.quality.min_angle_deg;
+
+    let (_, kept) = first_step(
+        ellipsoid(),
+        guarded(59.0, BelowGuardAngle::RetryKeepingBest),
+    );
+    let kept = kept.expect("a shortfall keeps the best attempt");
+    let short: Vec<f64> = kept
+        .retries
+        .iter()
+        .map(|failure| match failure {
+            AttemptFailure::BelowGuardAngle { min_angle_deg } => *min_angle_deg,
+            other => panic!("unexpected failure {other:?}"),
+        })
+        .collect();
+    assert_eq!(short.len(), 3, "{short:?}");
+    assert_eq!(short[0], first_angle);
+    assert!(short.iter().all(|&a| a < kept.quality.min_angle_deg));
+    assert!(kept.quality.min_angle_deg < 59.0);
+    assert!(kept.timings.retried > 0.0);
+
+    let (reached, report) = first_step(
+        ellipsoid(),
+        guarded(first_angle, BelowGuardAngle::RetryKeepingBest),
+    );
+    assert!(report.expect("step").retries.is_empty());
+    assert_eq!(reached.surface().positions(), first.surface().positions());
+    assert_eq!(reached.surface().triangles(), first.surface().triangles());
+}
+
 /// Out-of-range retry settings are refused, naming the field.
 #[test]
 fn retry_settings_are_checked_and_read_from_ron() {
@@ -218,6 +271,21 @@ fn retry_settings_are_checked_and_read_from_ron() {
         invalid(|r| r.retry.anisotropy_per_retry = 0.0),
         "remeshing.retry.anisotropy_per_retry"
     );
+    for angle in [61.0, -1.0, f64::NAN] {
+        let field = match FrontTracker::new(
+            sphere(),
+            config_with(|r| {
+                r.remesh.quality_guard = Some(QualityGuard {
+                    min_angle_deg: angle,
+                    ..QualityGuard::default()
+                })
+            }),
+        ) {
+            Err(TrackerError::InvalidConfig { field, .. }) => field,
+            other => panic!("expected a configuration error, got {other:?}"),
+        };
+        assert_eq!(field, "remeshing.remesh.quality_guard.min_angle_deg");
+    }
     let read: RemeshingConfig = ron::from_str(
         "(retry: (max_retries: 1, accept: (self_intersections: Skip, min_angle_deg: Some(10.0))))",
     )
