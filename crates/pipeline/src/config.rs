@@ -64,7 +64,10 @@ pub struct RemeshingConfig {
     /// (up to four more such rounds when the dual has an angle below 30°).
     pub remesh: RemeshConfig,
     /// Local volume optimisation (default on, with the defaults of [`VolumeConfig`] except
-    /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it.
+    /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it. Enright steps
+    /// stop after one to three Gauss–Newton iterations; capped at one, the volume stage took
+    /// a fifth less time but the shape error at `t = 3` came out at 6.8 % of the radius
+    /// instead of 0.32 %.
     pub volume: Option<VolumeConfig>,
     /// The volume the optimisation brings the new surface to (default
     /// [`VolumeTarget::LocalFlux`] with Simpson's rule). Ignored when `volume` is `None`.
