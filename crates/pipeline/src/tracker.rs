@@ -454,32 +454,34 @@ impl FrontTracker {
                         ..inputs
                     };
                     let error = match run_attempt(&inputs, &seeds)? {
-                        Ok((mesh, done)) => {
-                            let angle = guard_angle.map(|_| smallest_angle_deg(&mesh));
-                            match guard_angle.zip(angle) {
-                                Some((bound, angle)) if falls_short(angle, bound) => {
-                                    let failure = AttemptFailure::BelowGuardAngle {
-                                        min_angle_deg: angle,
-                                    };
-                                    retries.push(failure.clone());
-                                    if best_short.as_ref().is_none_or(|b| angle > b.angle) {
-                                        best_short = Some(ShortAttempt {
-                                            angle,
-                                            mesh,
-                                            done,
-                                            dimension: attempt_config.cvt.dimension,
-                                            report_index: retries.len() - 1,
-                                            seconds: started.elapsed().as_secs_f64(),
-                                        });
-                                    }
-                                    TrackerError::Refused { step, failure }
-                                }
-                                _ => {
-                                    keep_timings(&mut timings, &done);
-                                    dimension = Some(attempt_config.cvt.dimension);
-                                    break (mesh, done);
-                                }
+                        Ok((mesh, mut done)) => {
+                            // Counted with the acceptance check, which it extends.
+                            let checked = Instant::now();
+                            let short = guard_angle.and_then(|bound| {
+                                let angle = smallest_angle_deg(&mesh);
+                                falls_short(angle, bound).then_some(angle)
+                            });
+                            done.acceptance_seconds += checked.elapsed().as_secs_f64();
+                            let Some(angle) = short else {
+                                keep_timings(&mut timings, &done);
+                                dimension = Some(attempt_config.cvt.dimension);
+                                break (mesh, done);
+                            };
+                            let failure = AttemptFailure::BelowGuardAngle {
+                                min_angle_deg: angle,
+                            };
+                            retries.push(failure.clone());
+                            if best_short.as_ref().is_none_or(|b| angle > b.angle) {
+                                best_short = Some(ShortAttempt {
+                                    angle,
+                                    mesh,
+                                    done,
+                                    dimension: attempt_config.cvt.dimension,
+                                    report_index: retries.len() - 1,
+                                    seconds: started.elapsed().as_secs_f64(),
+                                });
                             }
+                            TrackerError::Refused { step, failure }
                         }
                         Err((failure, error)) => {
                             retries.push(failure);
