@@ -3,9 +3,13 @@
 //! - `run <scenario|file.ron> [--out DIR] [--steps N] [--threads N]`: runs a scenario, writing
 //!   glTF frames and sequence, `metrics.csv`, volume plots and `summary.json`.
 //! - `check-gltf DIR`: runs the Khronos glTF-Validator on every `.glb` under DIR.
-//! - `bench advection [--out FILE]`: advection throughput, written as JSON.
+//! - `validate [--quick]`: the validation suite against its thresholds, with its report.
+//! - `remesh IN OUT --vertices N`: remeshes a surface file and prints its quality.
 //! - `remesh-table [--quick] [--out DIR] [--only SHAPE[:COUNT],...]`: the remeshing quality
 //!   table of issue 4.
+//! - `generate SURFACE OUT`: writes a generated surface.
+//! - `bench <advection|rvd|remesh|step>`: throughput figures, written as JSON (module
+//!   `bench`).
 //!
 //! This is the one place that prints, reads the environment and writes files; the library
 //! crates return values and reports.
@@ -60,8 +64,15 @@ commands:
       write a generated surface (OBJ or PLY), SURFACE written as in a scenario file, e.g.
       'Sphere(center: (0, 0, 0), radius: 1, mean_edge: 0.01)' or 'Torus((center: (0, 0, 0),
       axis: (0, 0, 1), major_radius: 1, minor_radius: 0.3, target_edge: 0.02))'
-  bench advection [--out FILE] [--threads N,...]
-      RK4 advection throughput in the Enright field (default target/bench/advection.json)
+  bench <advection|rvd|remesh|step> [--out FILE] [--threads N,...] [--seeds N,...]
+        [--steps N]
+      throughput figures as JSON (default target/bench/<what>.json), each the median of
+      repeated runs for every thread count (default 1,2) in one run: advection, RK4
+      vertex-steps per second in the Enright field; rvd, one RVD + centroid pass on the
+      327,680-triangle sphere (--seeds, default 10000,50000,100000,200000) with its peak
+      memory, the stored diagram and its combinatorics; remesh, that sphere remeshed to
+      100k vertices (5 Lloyd + 30 L-BFGS) by phase; step, Enright tracking steps by phase
+      (--steps, default 20)
 ";
 
 /// The workspace root (the parent of this crate's folder).
