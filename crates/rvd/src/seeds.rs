@@ -347,8 +347,8 @@ impl<const D: usize> SeedIndex<D> {
     /// index keeps them), `k` slots per member in `members` order, bucket by bucket: a
     /// run of members (spatially compact) shares one BVH traversal that gathers every seed
     /// within a radius `r` of the run's box; each member then keeps the candidates within
-    /// `r` of itself (a branch-free distance scan over a contiguous copy) and selects its
-    /// nearest among them. The selection is exact whenever enough candidates lie within `r`
+    /// `r` of itself, or within a tighter radius when that leaves enough (a branch-free
+    /// distance scan over a contiguous copy), and selects its nearest among them. The selection is exact whenever enough candidates lie within `r`
     /// (any other seed is farther than `r`); otherwise that member falls back to a k-nearest
     /// query. `r` is carried from bucket to bucket.
     #[inline(never)]
@@ -440,30 +440,41 @@ impl<const D: usize> SeedIndex<D> {
                 .points
                 .extend(scratch.candidates.iter().map(|&j| self.points[j as usize]));
             let mut widest = 0.0f64;
+            // Each member first keeps the candidates within a tighter radius, its
+            // predecessor's last selected distance with a margin (neighbours in the bucket have
+            // similar spacings), so that fewer are selected from; when that leaves no more
+            // than it selects, it keeps those within `r` instead, as without it. With more,
+            // the nearest `want` within the tighter radius are the nearest `want` within `r`.
+            let mut tight2 = r2;
             for slot in b0..b1 {
                 let i = members[slot];
                 let p = &self.points[i as usize];
                 let near = &mut scratch.near;
-                near.clear();
-                for (q, &j) in scratch.points.iter().zip(&scratch.candidates) {
-                    let d = squared_distance(p, q);
-                    if d <= r2 && j != i {
-                        // Non-negative floats order like their bits: the tuple's order is the
-                        // neighbour order (distance, input index).
-                        near.push((d.to_bits(), self.original[j as usize], j));
+                let mut within2 = tight2.min(r2);
+                loop {
+                    near.clear();
+                    for (q, &j) in scratch.points.iter().zip(&scratch.candidates) {
+                        let d = squared_distance(p, q);
+                        if d <= within2 && j != i {
+                            near.push(neighbour_key(d, self.original[j as usize], j));
+                        }
                     }
+                    if within2 >= r2 || near.len() > want {
+                        break;
+                    }
+                    within2 = r2;
                 }
                 // The selected neighbours, nearest first, and the radius they cover.
-                let (kept, covered): (&[(u64, u32, u32)], f64) = if near.len() >= k {
+                let (kept, covered): (&[NeighbourKey], f64) = if near.len() >= k {
                     let take = want.min(near.len());
                     if near.len() > take {
                         near.select_nth_unstable(take - 1);
                     }
                     near[..take].sort_unstable();
-                    // Every seed within r is in `near`; past `take` the last one kept bounds
-                    // the rest.
+                    // Every seed within the radius scanned is in `near`; past `take` the last
+                    // one kept bounds the rest (with no more than `take`, the radius was `r`).
                     let covered = if near.len() > take {
-                        f64::from_bits(near[take - 1].0).sqrt()
+                        key_distance(near[take - 1]).sqrt()
                     } else {
                         r
                     };
@@ -482,25 +493,27 @@ impl<const D: usize> SeedIndex<D> {
                             .query
                             .best
                             .iter()
-                            .map(|&(d, o, j)| (d.to_bits(), o, j)),
+                            .map(|&(d, o, j)| neighbour_key(d, o, j)),
                     );
                     let covered = if near.len() == want {
-                        f64::from_bits(near[want - 1].0).sqrt()
+                        key_distance(near[want - 1]).sqrt()
                     } else {
                         bound.sqrt()
                     };
                     (&near[..], covered)
                 };
-                for (dst, e) in out.lists[slot * k..(slot + 1) * k].iter_mut().zip(kept) {
-                    *dst = e.2;
+                for (dst, &e) in out.lists[slot * k..(slot + 1) * k].iter_mut().zip(kept) {
+                    *dst = key_seed(e);
                 }
-                widest = widest.max(f64::from_bits(kept[k - 1].0));
+                widest = widest.max(key_distance(kept[k - 1]));
+                tight2 =
+                    key_distance(kept[kept.len() - 1]) * (LIST_RADIUS_MARGIN * LIST_RADIUS_MARGIN);
                 if stride > 0 {
-                    for (dst, e) in out.spare[slot * stride..(slot + 1) * stride]
+                    for (dst, &e) in out.spare[slot * stride..(slot + 1) * stride]
                         .iter_mut()
                         .zip(kept)
                     {
-                        *dst = e.2;
+                        *dst = key_seed(e);
                     }
                     out.radius[slot] = covered;
                 }
@@ -757,8 +770,31 @@ struct ListScratch<const D: usize> {
     candidates: Vec<u32>,
     /// The candidates' coordinates, contiguous (parallel to `candidates`).
     points: Vec<Point<D>>,
-    /// `(squared distance bits, input index, internal index)` of the candidates in range.
-    near: Vec<(u64, u32, u32)>,
+    /// The candidates in range, as [`NeighbourKey`]s.
+    near: Vec<NeighbourKey>,
+}
+
+/// A candidate neighbour as one integer that sorts in the neighbour order: the bits of its
+/// squared distance (non-negative floats order like their bits), then its input index, then
+/// its internal index, as `d · 2⁶⁴ + o · 2³² + j`. One integer comparison per step of a sort
+/// instead of a tuple's chain of them.
+type NeighbourKey = u128;
+
+#[inline(always)]
+fn neighbour_key(d: f64, original: u32, internal: u32) -> NeighbourKey {
+    (d.to_bits() as u128) << 64 | (original as u128) << 32 | internal as u128
+}
+
+/// The squared distance of a key.
+#[inline(always)]
+fn key_distance(key: NeighbourKey) -> f64 {
+    f64::from_bits((key >> 64) as u64)
+}
+
+/// The internal index of a key.
+#[inline(always)]
+fn key_seed(key: NeighbourKey) -> u32 {
+    key as u32
 }
 
 /// Squared distance between an f64 box and an f32 node box (0 if they overlap).
