@@ -63,6 +63,13 @@ pub(crate) struct Vert {
     pub(crate) lout: u32,
 }
 
+/// A polygon vertex's position relative to the current seed, and its squared norm.
+#[derive(Clone, Copy, Debug)]
+struct Offset<const D: usize> {
+    y: Point<D>,
+    r2: f64,
+}
+
 /// One triangle of the surface, ready for clipping.
 pub(crate) struct Tri<'a, const D: usize> {
     pub(crate) index: u32,
@@ -87,15 +94,16 @@ impl<'a, const D: usize> Tri<'a, D> {
 /// Per-worker clipping state, reused from piece to piece (no allocation in steady state).
 pub(crate) struct Clipper<const D: usize> {
     pub(crate) lines: Vec<Line>,
-    pub(crate) poly: Vec<Vert>,
+    /// The polygon is the first `count` slots of `poly` (and of `ys`, `sides`). The slot
+    /// buffers only grow ([`Self::reserve_slots`]) and are written by index: the cut's hot
+    /// loops carry no capacity checks and keep the buffers in registers.
+    poly: Vec<Vert>,
+    count: usize,
     next: Vec<Vert>,
-    /// Position of each polygon vertex relative to the seed, in `R^D` (parallel to `poly`).
-    ys: Vec<Point<D>>,
-    next_ys: Vec<Point<D>>,
-    /// `‖y‖²` of each vertex offset (parallel to `ys`), so that the bounds after a cut come
-    /// from the rebuild's own pass.
-    r2s: Vec<f64>,
-    next_r2s: Vec<f64>,
+    /// Position `y` of each polygon vertex relative to the seed, in `R^D`, with `‖y‖²`, so
+    /// that the bounds after a cut come from the rebuild's own pass.
+    ys: Vec<Offset<D>>,
+    next_ys: Vec<Offset<D>>,
     /// Side of each vertex during a cut: 1 inside, 0 outside.
     sides: Vec<u8>,
     /// `ĝ_i` at the corners for the current cell.
@@ -210,13 +218,12 @@ impl<const D: usize> Clipper<D> {
     pub(crate) fn new() -> Self {
         Self {
             lines: Vec::with_capacity(32),
-            poly: Vec::with_capacity(32),
-            next: Vec::with_capacity(32),
-            ys: Vec::with_capacity(32),
-            next_ys: Vec::with_capacity(32),
-            r2s: Vec::with_capacity(32),
-            next_r2s: Vec::with_capacity(32),
-            sides: Vec::with_capacity(32),
+            poly: Vec::new(),
+            count: 0,
+            next: Vec::new(),
+            ys: Vec::new(),
+            next_ys: Vec::new(),
+            sides: Vec::new(),
             gi: [0.0; 3],
             offsets: [[0.0; D]; 3],
             cell: 0,
@@ -268,12 +275,14 @@ impl<const D: usize> Clipper<D> {
             }
         }
         self.reset_to_triangle();
-        self.ys.clear();
-        self.ys.extend_from_slice(&self.offsets);
         // The corners' ‖y‖² are their ĝ_i (the same sum, in the same order); their error
         // bound is 0.
-        self.r2s.clear();
-        self.r2s.extend_from_slice(&gi);
+        for m in 0..3 {
+            self.ys[m] = Offset {
+                y: self.offsets[m],
+                r2: gi[m],
+            };
+        }
         let r_t2 = max3(gi[0], gi[1], gi[2]);
         let mut bounds = Bounds::of(r_t2, 0.0, r_t2);
         let ball = TriangleBall::of(&self.offsets, r_t2);
@@ -309,9 +318,9 @@ impl<const D: usize> Clipper<D> {
             if ball.clears(&u, d2, margin) {
                 continue;
             }
-            let n = self.ys.len();
+            let n = self.count;
             let mut all_inside = true;
-            for y in &self.ys {
+            for Offset { y, .. } in &self.ys[..n] {
                 let mut s = 0.0;
                 for d in 0..D {
                     s += y[d] * u[d];
@@ -332,9 +341,9 @@ impl<const D: usize> Clipper<D> {
                 g: gj,
                 code: j,
             };
-            self.sides.clear();
             let mut inside = 0usize;
-            for k in 0..n {
+            let sides = &mut self.sides[..n];
+            for (k, slot) in sides.iter_mut().enumerate() {
                 // By reference: a copy of the vertex to the stack, read back at another
                 // offset, stalls store-to-load forwarding on this hot path.
                 let side = side_of(
@@ -346,15 +355,13 @@ impl<const D: usize> Clipper<D> {
                     &seeds.original,
                 );
                 inside += side as usize;
-                self.sides.push(side as u8);
+                *slot = side as u8;
             }
             if inside == n {
                 continue;
             }
             if inside == 0 {
-                self.poly.clear();
-                self.ys.clear();
-                self.r2s.clear();
+                self.count = 0;
                 return;
             }
             let (r2, err) = self.rebuild(line);
@@ -387,7 +394,7 @@ impl<const D: usize> Clipper<D> {
             }
         }
         self.lines.truncate(3);
-        self.poly.clear();
+        self.reserve_slots(3);
         // Corner m: the edge arriving from corner m−1 lies on λ_{m+1} = 0, the edge leaving
         // to corner m+1 on λ_{m+2} = 0 (counter-clockwise).
         let corner = |m: usize| {
@@ -400,8 +407,45 @@ impl<const D: usize> Clipper<D> {
                 lout: ((m + 2) % 3) as u32,
             }
         };
-        self.poly
-            .extend_from_slice(&[corner(0), corner(1), corner(2)]);
+        for m in 0..3 {
+            self.poly[m] = corner(m);
+        }
+        self.count = 3;
+    }
+
+    /// The current polygon.
+    #[inline]
+    pub(crate) fn polygon(&self) -> &[Vert] {
+        &self.poly[..self.count]
+    }
+
+    /// Grows the slot buffers to at least `slots` (rarely: they never shrink).
+    #[inline]
+    fn reserve_slots(&mut self, slots: usize) {
+        if self.poly.len() < slots {
+            self.grow_slots(slots);
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn grow_slots(&mut self, slots: usize) {
+        let slots = slots.max(2 * self.poly.len()).max(16);
+        let vert = Vert {
+            lam: [0.0; 3],
+            err: 0.0,
+            lin: 0,
+            lout: 0,
+        };
+        let offset = Offset {
+            y: [0.0; D],
+            r2: 0.0,
+        };
+        self.poly.resize(slots, vert);
+        self.next.resize(slots, vert);
+        self.ys.resize(slots, offset);
+        self.next_ys.resize(slots, offset);
+        self.sides.resize(slots, 0);
     }
 
     /// Neighbour number `pos` of internal seed `i`, past its precomputed list, or `None`
@@ -467,47 +511,53 @@ impl<const D: usize> Clipper<D> {
     /// Sutherland–Hodgman rebuild of the polygon from `self.sides`; returns the new
     /// polygon's largest `‖y‖²` and largest vertex error bound (for [`Bounds::of`]).
     fn rebuild(&mut self, line: Line) -> (f64, f64) {
-        let n = self.poly.len();
         let new_line = self.lines.len() as u32;
         self.lines.push(line);
-        self.next.clear();
-        self.next_ys.clear();
-        self.next_r2s.clear();
+        let n = self.count;
+        // At most every vertex and a crossing after each.
+        self.reserve_slots(2 * n);
+        let mut next = std::mem::take(&mut self.next);
+        let mut next_ys = std::mem::take(&mut self.next_ys);
+        let poly = &self.poly[..n];
+        let ys = &self.ys[..n];
+        let sides = &self.sides[..n];
+        let mut len = 0;
         let mut r2_max = 0.0f64;
         let mut err_max = 0.0f64;
         for a in 0..n {
             let b = if a + 1 == n { 0 } else { a + 1 };
-            let va = self.poly[a];
-            let (ia, ib) = (self.sides[a] == 1, self.sides[b] == 1);
+            let (ia, ib) = (sides[a] == 1, sides[b] == 1);
             if ia {
-                self.next.push(va);
-                self.next_ys.push(self.ys[a]);
-                let r2 = self.r2s[a];
-                self.next_r2s.push(r2);
+                let va = &poly[a];
+                next[len] = *va;
+                next_ys[len] = ys[a];
+                len += 1;
+                let r2 = ys[a].r2;
                 r2_max = if r2 > r2_max { r2 } else { r2_max };
                 err_max = if va.err > err_max { va.err } else { err_max };
             }
             if ia != ib {
+                let lout = poly[a].lout;
                 let v = if ia {
-                    self.intersect(va.lout, new_line)
+                    self.intersect(lout, new_line)
                 } else {
-                    self.intersect(new_line, va.lout)
+                    self.intersect(new_line, lout)
                 };
                 let y = self.offset(&v.lam);
                 let mut r2 = 0.0;
                 for d in 0..D {
                     r2 += y[d] * y[d];
                 }
-                self.next_ys.push(y);
-                self.next_r2s.push(r2);
-                self.next.push(v);
+                next_ys[len] = Offset { y, r2 };
+                next[len] = v;
+                len += 1;
                 r2_max = if r2 > r2_max { r2 } else { r2_max };
                 err_max = if v.err > err_max { v.err } else { err_max };
             }
         }
-        std::mem::swap(&mut self.poly, &mut self.next);
-        std::mem::swap(&mut self.ys, &mut self.next_ys);
-        std::mem::swap(&mut self.r2s, &mut self.next_r2s);
+        self.next = std::mem::replace(&mut self.poly, next);
+        self.next_ys = std::mem::replace(&mut self.ys, next_ys);
+        self.count = len;
         (r2_max, err_max)
     }
 

@@ -195,7 +195,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                     tri: &tri,
                     seed: self.seeds.original[cells[0] as usize],
                     seed_point: &self.seeds.points[cells[0] as usize],
-                    verts: &clipper.poly,
+                    verts: clipper.polygon(),
                     lines: &clipper.lines,
                     original: &self.seeds.original,
                 });
@@ -213,7 +213,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                 let i = clipper.reached[k];
                 clipper.clip(&tri, i, &self.seeds);
                 k += 1;
-                if clipper.poly.len() < 3 {
+                if clipper.polygon().len() < 3 {
                     continue;
                 }
                 {
@@ -221,14 +221,14 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                         tri: &tri,
                         seed: self.seeds.original[i as usize],
                         seed_point: &self.seeds.points[i as usize],
-                        verts: &clipper.poly,
+                        verts: clipper.polygon(),
                         lines: &clipper.lines,
                         original: &self.seeds.original,
                     };
                     visit(&piece);
                 }
-                for v in 0..clipper.poly.len() {
-                    let code = clipper.lines[clipper.poly[v].lout as usize].code;
+                for v in 0..clipper.polygon().len() {
+                    let code = clipper.lines[clipper.polygon()[v].lout as usize].code;
                     if !is_edge(code) && !clipper.has_reached(code) {
                         clipper.reach(code);
                     }
