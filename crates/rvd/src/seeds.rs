@@ -348,9 +348,10 @@ impl<const D: usize> SeedIndex<D> {
     /// run of members (spatially compact) shares one BVH traversal that gathers every seed
     /// within a radius `r` of the run's box; each member then keeps the candidates within
     /// `r` of itself, or within a tighter radius when that leaves enough (a branch-free
-    /// distance scan over a contiguous copy), and selects its nearest among them. The selection is exact whenever enough candidates lie within `r`
-    /// (any other seed is farther than `r`); otherwise that member falls back to a k-nearest
-    /// query. `r` is carried from bucket to bucket.
+    /// distance scan over a contiguous copy), and selects its nearest among them. The
+    /// selection is exact whenever enough candidates lie within `r` (any other seed is
+    /// farther than `r`); otherwise that member falls back to a k-nearest query. `r` is
+    /// carried from bucket to bucket.
     #[inline(never)]
     fn compute_lists(&self, members: &[u32]) -> (Vec<u32>, SpareLists) {
         let (k, stride) = (self.k, self.spare.stride);
