@@ -59,9 +59,11 @@ pub struct RemeshingConfig {
     /// so `remesh.cvt.density` must be left uniform.
     pub sizing: Sizing,
     /// CVT iterations, isotropic or anisotropic, repair budget. The default is lighter than
-    /// a remeshing from scratch (2 Lloyd and 8 L-BFGS iterations), since the seeds start
+    /// a remeshing from scratch (2 Lloyd and 4 L-BFGS iterations), since the seeds start
     /// from the previous, already optimised, surface, with the default [`QualityGuard`]
-    /// (up to four more such rounds when the dual has an angle below 30°).
+    /// (up to four more such rounds when the dual has an angle below 30°). On the Enright
+    /// test, 2 + 4 kept the mean radius ratio above 0.95 at every step (lowest 0.9525, 2 + 8
+    /// gave 0.9532) with a third less CPU time; 1 + 4, 2 + 3 and 1 + 3 fell to 0.944.
     pub remesh: RemeshConfig,
     /// Local volume optimisation (default on, with the defaults of [`VolumeConfig`] except
     /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it. Enright steps
@@ -89,7 +91,7 @@ impl Default for RemeshingConfig {
     fn default() -> Self {
         let mut remesh = RemeshConfig::default();
         remesh.cvt.lloyd_iterations = 2;
-        remesh.cvt.lbfgs_iterations = 8;
+        remesh.cvt.lbfgs_iterations = 4;
         remesh.cvt.evaluate_final = false;
         remesh.quality_guard = Some(QualityGuard::default());
         Self {

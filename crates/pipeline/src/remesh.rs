@@ -44,7 +44,7 @@ pub struct QualityGuard {
     pub max_rounds: usize,
     /// Lloyd iterations per round (default 2).
     pub lloyd_iterations: usize,
-    /// L-BFGS iterations per round (default 8).
+    /// L-BFGS iterations per round (default 4).
     pub lbfgs_iterations: usize,
 }
 
@@ -54,7 +54,7 @@ impl Default for QualityGuard {
             min_angle_deg: 30.0,
             max_rounds: 4,
             lloyd_iterations: 2,
-            lbfgs_iterations: 8,
+            lbfgs_iterations: 4,
         }
     }
 }
