@@ -63,7 +63,7 @@ pub struct RemeshingConfig {
     /// from the previous, already optimised, surface, with the default [`QualityGuard`]
     /// (up to four more such rounds when the dual has an angle below 30°). On the Enright
     /// test, 2 + 4 kept the mean radius ratio above 0.95 at every step (lowest 0.9525, 2 + 8
-    /// gave 0.9532) with a third less CPU time; 1 + 4, 2 + 3 and 1 + 3 fell to 0.944.
+    /// gave 0.9532) with a quarter less CPU time; 1 + 4, 2 + 3 and 1 + 3 fell to 0.943–0.944.
     pub remesh: RemeshConfig,
     /// Local volume optimisation (default on, with the defaults of [`VolumeConfig`] except
     /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it. Enright steps
