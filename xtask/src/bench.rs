@@ -8,8 +8,10 @@
 //!   the quality reached;
 //! - `step`: tracking steps of the Enright scenario by phase (`--steps N`, default 20).
 //!
-//! Each figure is the median of several timed repetitions after a warm-up, measured for every
-//! requested thread count in one run, so ratios between thread counts are meaningful.
+//! `advection` and `rvd` give the median of several timed repetitions after a warm-up;
+//! `remesh` and `step` time one run (each takes seconds to minutes: repeat the command to see
+//! the host's noise). Every requested thread count is measured in one run, so ratios between
+//! thread counts are meaningful.
 
 use std::path::PathBuf;
 use std::time::Instant;
