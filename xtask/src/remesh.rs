@@ -88,6 +88,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         if s > 0.0 {
             cvt.dimension = Dimension::Anisotropic {
                 factor: GEOGRAM_ANISOTROPY_SCALE * s,
+                max_scaled_curvature: None,
             };
         }
     }

@@ -507,7 +507,10 @@ fn anisotropic_row(
     let sampling = config.sampling;
     let bracket = config.scale.search_bracket();
     let factor = GEOGRAM_ANISOTROPY_SCALE * ANISOTROPY_OPTION;
-    let anisotropic = Dimension::Anisotropic { factor };
+    let anisotropic = Dimension::Anisotropic {
+        factor,
+        max_scaled_curvature: None,
+    };
     let target = hausdorff_of(shape, isotropic_seeds, Dimension::Isotropic, sampling)?
         .ok_or_else(|| format!("{}: isotropic remeshing failed", shape.name))?;
     let mut steps = Vec::new();

@@ -144,7 +144,7 @@ impl MetricsRow {
             anisotropy_factor: match report.dimension {
                 None => f64::NAN,
                 Some(Dimension::Isotropic) => 0.0,
-                Some(Dimension::Anisotropic { factor }) => factor,
+                Some(Dimension::Anisotropic { factor, .. }) => factor,
             },
         }
     }

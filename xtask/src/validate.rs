@@ -35,6 +35,11 @@ const ENRIGHT_MAX_SHAPE_ERROR: f64 = 0.005;
 const MIN_ANGLE_DEG: f64 = 30.0;
 const MIN_MEAN_RADIUS_RATIO: f64 = 0.95;
 
+/// The anisotropic variant's lifting: `s` over the bounding-box diagonal, and the cap on
+/// `s·κ` ([`meniscus_cvt::capped_lift_scales`]).
+const ANISOTROPIC_FACTOR: f64 = 0.03;
+const ANISOTROPIC_MAX_SCALED_CURVATURE: f64 = 1.0;
+
 /// How a case departs from its scenario file.
 #[derive(Clone, Copy, PartialEq)]
 enum Variant {
@@ -42,12 +47,18 @@ enum Variant {
     AsWritten,
     /// Without local volume optimisation.
     NoVolumeOptimisation,
-    /// Anisotropic CVT (6-D, s = 0.04 × the bounding-box diagonal), without the quality
-    /// guard: its smallest-angle target is an isotropic one (anisotropic triangles are meant
-    /// to be long and thin along the low curvature), so it would spend all its rounds on every
-    /// step from the first strongly curved one. Uniform sizing: the sampling measures edges in
+    /// Anisotropic CVT (6-D, s = [`ANISOTROPIC_FACTOR`] × the bounding-box diagonal, `s·κ`
+    /// capped at [`ANISOTROPIC_MAX_SCALED_CURVATURE`]), without the quality guard: its
+    /// smallest-angle target is an isotropic one (anisotropic triangles are meant to be long
+    /// and thin along the low curvature), so it would spend all its rounds on every step
+    /// from the first strongly curved one. Uniform sizing: the sampling measures edges in
     /// the lifted space (`EdgeMetric::Lifted`), which already shortens them across bends only;
     /// the curvature sizing would shorten them along the bends too and undo the anisotropy.
+    /// Uncapped, the repairs ran away on the sheet's rims (42 of the steps from 107 to 191
+    /// kept the isotropic fallback). Capped at 1 and resumed from an uncapped step 100:
+    /// with `s = 0.04` most steps were kept at the retry's 0.02 while sampled for 0.04
+    /// (29,460 vertices at step 142, rising by about 300 a step, against the isotropic run's
+    /// 30,943 at t = 1.5); with 0.02 the sheet's tips were lost (shape error 10.6 % at t = 3).
     Anisotropic,
 }
 
@@ -329,7 +340,10 @@ fn apply_variant(scenario: &mut Scenario, variant: Variant) -> Result<(), String
         (Variant::AsWritten, _) => {}
         (Variant::NoVolumeOptimisation, Some(r)) => r.volume = None,
         (Variant::Anisotropic, Some(r)) => {
-            r.remesh.cvt.dimension = Dimension::Anisotropic { factor: 0.04 };
+            r.remesh.cvt.dimension = Dimension::Anisotropic {
+                factor: ANISOTROPIC_FACTOR,
+                max_scaled_curvature: Some(ANISOTROPIC_MAX_SCALED_CURVATURE),
+            };
             r.remesh.quality_guard = None;
             r.sizing = Sizing::Uniform;
         }

@@ -27,7 +27,10 @@ fn main() {
         lloyd_iterations: lloyd,
         lbfgs_iterations: lbfgs,
         dimension: if factor > 0.0 {
-            Dimension::Anisotropic { factor }
+            Dimension::Anisotropic {
+                factor,
+                max_scaled_curvature: None,
+            }
         } else {
             Dimension::Isotropic
         },

@@ -18,6 +18,11 @@ pub enum Dimension {
     Anisotropic {
         /// `s` divided by the bounding-box diagonal (finite, at least 0).
         factor: f64,
+        /// A cap on `s·κ` per vertex ([`crate::capped_lift_scales`]; positive and finite):
+        /// where the surface bends sharply the lifting is weakened to `cap / κ`. Default
+        /// `None`, geogram's uniform lifting.
+        #[serde(default)]
+        max_scaled_curvature: Option<f64>,
     },
 }
 
@@ -123,10 +128,19 @@ impl CvtConfig {
                 field: "stop.relative_energy_change",
             });
         }
-        if let Dimension::Anisotropic { factor } = self.dimension {
+        if let Dimension::Anisotropic {
+            factor,
+            max_scaled_curvature,
+        } = self.dimension
+        {
             if !nonneg(factor) {
                 return Err(CvtError::BadConfig {
                     field: "dimension.factor",
+                });
+            }
+            if max_scaled_curvature.is_some_and(|c| !(c.is_finite() && c > 0.0)) {
+                return Err(CvtError::BadConfig {
+                    field: "dimension.max_scaled_curvature",
                 });
             }
         }

@@ -12,7 +12,7 @@ use meniscus_rvd::{
     spatial_part,
 };
 
-use crate::{CvtError, Density, Projection, SurfaceProjector};
+use crate::{CvtError, Density, Projection, SurfaceProjector, capped_lift_scales};
 
 /// A mesh prepared for CVT in `R^D`: its RVD surface (the mesh itself for `D = 3`, the mesh
 /// lifted to `(x, s·n)` for `D = 6`), a [`SurfaceProjector`] on the 3-D mesh, the lifting
@@ -26,6 +26,9 @@ pub struct CvtDomain<const D: usize> {
     surface: Surface<D>,
     projector: SurfaceProjector,
     lift_scale: f64,
+    /// Per-vertex lifting scales when capped ([`crate::capped_lift_scales`]); `None`: every
+    /// vertex and seed is lifted with `lift_scale`.
+    vertex_scales: Option<Vec<f64>>,
     density: Option<Vec<f64>>,
     rvd: RvdConfig,
     area: f64,
@@ -54,13 +57,40 @@ impl CvtDomain<6> {
     /// [`crate::Dimension::Anisotropic`] for the usual choice). Fails like
     /// [`CvtDomain::isotropic`], and on a negative or non-finite scale.
     pub fn anisotropic(mesh: &TriMesh, lift_scale: f64) -> Result<Self, CvtError> {
+        Self::anisotropic_capped(mesh, lift_scale, None)
+    }
+
+    /// [`CvtDomain::anisotropic`] with the scale capped per vertex where the surface bends
+    /// sharply ([`crate::capped_lift_scales`] with `max_scaled_curvature`, positive and
+    /// finite); `None` is [`CvtDomain::anisotropic`]. A seed on a triangle is lifted with
+    /// the barycentric blend of its corners' scales. Fails like [`CvtDomain::anisotropic`],
+    /// and on a cap that is not positive and finite.
+    pub fn anisotropic_capped(
+        mesh: &TriMesh,
+        lift_scale: f64,
+        max_scaled_curvature: Option<f64>,
+    ) -> Result<Self, CvtError> {
         if !(lift_scale.is_finite() && lift_scale >= 0.0) {
             return Err(CvtError::BadConfig {
                 field: "lift_scale",
             });
         }
+        if max_scaled_curvature.is_some_and(|c| !(c.is_finite() && c > 0.0)) {
+            return Err(CvtError::BadConfig {
+                field: "max_scaled_curvature",
+            });
+        }
         let projector = SurfaceProjector::new(mesh)?;
-        Self::build(Surface::lifted(mesh, lift_scale)?, projector, lift_scale)
+        match max_scaled_curvature {
+            None => Self::build(Surface::lifted(mesh, lift_scale)?, projector, lift_scale),
+            Some(cap) => {
+                let scales = capped_lift_scales(mesh, lift_scale, cap);
+                let surface = Surface::lifted_with_scales(mesh, &scales)?;
+                let mut domain = Self::build(surface, projector, lift_scale)?;
+                domain.vertex_scales = Some(scales);
+                Ok(domain)
+            }
+        }
     }
 }
 
@@ -78,6 +108,7 @@ impl<const D: usize> CvtDomain<D> {
             surface,
             projector,
             lift_scale,
+            vertex_scales: None,
             density: None,
             rvd: RvdConfig {
                 spare_neighbours: CVT_SPARE_NEIGHBOURS,
@@ -127,7 +158,8 @@ impl<const D: usize> CvtDomain<D> {
         &self.projector
     }
 
-    /// The lifting scale `s` (0 for `D = 3`).
+    /// The lifting scale `s` (0 for `D = 3`; with a cap, the scale where the surface does
+    /// not bend sharply, the largest of the vertex scales).
     pub fn lift_scale(&self) -> f64 {
         self.lift_scale
     }
@@ -183,7 +215,11 @@ impl<const D: usize> CvtDomain<D> {
         let mut out = [0.0; D];
         out[..3].copy_from_slice(&p.point.to_array());
         if D >= 6 {
-            let n = self.projector.normal(p) * self.lift_scale;
+            let scale = match &self.vertex_scales {
+                None => self.lift_scale,
+                Some(scales) => self.projector.interpolate(p, scales),
+            };
+            let n = self.projector.normal(p) * scale;
             out[3..6].copy_from_slice(&n.to_array());
         }
         out

@@ -36,10 +36,14 @@ pub fn optimise(
             let domain = CvtDomain::isotropic(mesh)?.with_density_of(&config.density)?;
             run(&domain, &seeds, config)
         }
-        Dimension::Anisotropic { factor } => {
+        Dimension::Anisotropic {
+            factor,
+            max_scaled_curvature,
+        } => {
             let (lo, hi) = mesh.bounding_box().ok_or(CvtError::EmptyMesh)?;
             let scale = factor * (hi - lo).length();
-            let domain = CvtDomain::anisotropic(mesh, scale)?.with_density_of(&config.density)?;
+            let domain = CvtDomain::anisotropic_capped(mesh, scale, max_scaled_curvature)?
+                .with_density_of(&config.density)?;
             run(&domain, &seeds, config)
         }
     }

@@ -184,6 +184,17 @@ impl SurfaceProjector {
         out
     }
 
+    /// The barycentric blend at a projection of per-vertex `values` (one per mesh vertex; a
+    /// missing entry counts as 0).
+    pub fn interpolate(&self, p: &Projection, values: &[f64]) -> f64 {
+        let Some(tri) = self.triangles.get(p.triangle as usize) else {
+            return 0.0;
+        };
+        let value = |v: u32| values.get(v as usize).copied().unwrap_or(0.0);
+        let [u, v, w] = p.barycentric;
+        value(tri[0]) * u + value(tri[1]) * v + value(tri[2]) * w
+    }
+
     /// The interpolated unit normal at a projection: the barycentric blend of the area-weighted
     /// vertex normals ([`meniscus_rvd::vertex_normals`], the normals of the lifted surface),
     /// normalised; the triangle's own normal where the blend vanishes, zero if that does too.

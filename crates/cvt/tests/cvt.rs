@@ -724,19 +724,28 @@ fn output_seeds_lie_on_the_surface() {
         "ellipsoid 6-D",
         &shape("ellipsoid"),
         300,
-        Dimension::Anisotropic { factor: 0.04 },
+        Dimension::Anisotropic {
+            factor: 0.04,
+            max_scaled_curvature: None,
+        },
     );
     check_on_surface(
         "torus 6-D",
         &shape("torus"),
         400,
-        Dimension::Anisotropic { factor: 0.04 },
+        Dimension::Anisotropic {
+            factor: 0.04,
+            max_scaled_curvature: None,
+        },
     );
     check_on_surface(
         "blob 6-D",
         &shape("blob"),
         300,
-        Dimension::Anisotropic { factor: 0.02 },
+        Dimension::Anisotropic {
+            factor: 0.02,
+            max_scaled_curvature: None,
+        },
     );
 }
 
@@ -779,7 +788,10 @@ fn one_and_two_threads_give_the_same_seeds() {
         "blob 6-D",
         &shape("blob"),
         2000,
-        Dimension::Anisotropic { factor: 0.04 },
+        Dimension::Anisotropic {
+            factor: 0.04,
+            max_scaled_curvature: None,
+        },
     );
 }
 
@@ -839,7 +851,13 @@ fn config_parses_with_defaults_and_refuses_unknown_fields() {
                    "stop": {"relative_gradient": 1e-6}}"#;
     let parsed: CvtConfig = serde_json::from_str(text).expect("config");
     assert_eq!(parsed.lbfgs_iterations, 12);
-    assert_eq!(parsed.dimension, Dimension::Anisotropic { factor: 0.04 });
+    assert_eq!(
+        parsed.dimension,
+        Dimension::Anisotropic {
+            factor: 0.04,
+            max_scaled_curvature: None
+        }
+    );
     assert_eq!(parsed.stop.relative_gradient, 1e-6);
     assert_eq!(
         parsed.stop.relative_energy_change,
@@ -896,7 +914,10 @@ fn bad_input_gets_a_typed_error() {
         );
     }
     let cfg = CvtConfig {
-        dimension: Dimension::Anisotropic { factor: -1.0 },
+        dimension: Dimension::Anisotropic {
+            factor: -1.0,
+            max_scaled_curvature: None,
+        },
         ..CvtConfig::default()
     };
     assert_eq!(

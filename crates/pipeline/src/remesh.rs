@@ -169,9 +169,13 @@ pub fn remesh(
             let domain = CvtDomain::isotropic(surface)?.with_density_of(&config.cvt.density)?;
             remesh_on(&domain, seeds, config, started)
         }
-        Dimension::Anisotropic { factor } => {
+        Dimension::Anisotropic {
+            factor,
+            max_scaled_curvature,
+        } => {
             let (lo, hi) = surface.bounding_box().ok_or(CvtError::EmptyMesh)?;
-            let domain = CvtDomain::anisotropic(surface, factor * (hi - lo).length())?
+            let scale = factor * (hi - lo).length();
+            let domain = CvtDomain::anisotropic_capped(surface, scale, max_scaled_curvature)?
                 .with_density_of(&config.cvt.density)?;
             remesh_on(&domain, seeds, config, started)
         }

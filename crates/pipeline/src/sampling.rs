@@ -18,13 +18,16 @@
 //! normals): an edge across a strong bend is long there and gets split, one along a flat
 //! direction keeps its length, so the seeds follow the anisotropy the CVT gives their cells
 //! instead of undoing it (with [`Sizing::Uniform`], since the lifting already adapts to the
-//! curvature).
+//! curvature). Edges very short in space are collapsed whatever their lifted length
+//! ([`EdgeBounds::lifted_spatial_min_factor`]), and the lifting is capped where the CVT caps
+//! it.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::fmt;
 
 use glam::DVec3;
+use meniscus_cvt::capped_lift_scales;
 use meniscus_mesh::rng::SplitMix64;
 use meniscus_mesh::{Adjacency, MeshError, TriMesh};
 use serde::{Deserialize, Serialize};
@@ -37,6 +40,16 @@ pub struct EdgeBounds {
     pub min_factor: f64,
     /// Edges longer than `max_factor × h` get their midpoint added (default 1.5).
     pub max_factor: f64,
+    /// Under [`EdgeMetric::Lifted`] only: edges shorter *in space* than
+    /// `lifted_spatial_min_factor × h` are collapsed whatever their lifted length, and an
+    /// edge is split only if it is at least twice that long in space (default 0.2, the
+    /// shortest target of the default curvature sizing). An edge across a sharp bend is
+    /// long in the lifted space however short it is in space, so without this floor the
+    /// sampling refines such a bend below any spatial scale, and the denser the seeds there
+    /// the more the ball property breaks: resumed from step 100 of the anisotropic Enright
+    /// run, steps 101–119 fell back to the isotropic remeshing 7 times without it, twice with
+    /// it.
+    pub lifted_spatial_min_factor: f64,
 }
 
 impl Default for EdgeBounds {
@@ -44,6 +57,7 @@ impl Default for EdgeBounds {
         Self {
             min_factor: 0.5,
             max_factor: 1.5,
+            lifted_spatial_min_factor: 0.2,
         }
     }
 }
@@ -55,10 +69,15 @@ pub enum EdgeMetric {
     Euclidean,
     /// The distance between its end points lifted to `(x, scale · n)`, `n` the unit
     /// area-weighted vertex normal (the lifting of an anisotropic CVT, `scale` its `s`, a
-    /// length; finite and at least 0, else treated as 0).
+    /// length; finite and at least 0, else treated as 0), the scale capped per vertex as the
+    /// CVT caps it when `max_scaled_curvature` is given
+    /// ([`meniscus_cvt::capped_lift_scales`]; a cap that is not positive and finite is
+    /// ignored).
     Lifted {
         /// `s`, a length.
         scale: f64,
+        /// The CVT's cap on `s·κ`, if any.
+        max_scaled_curvature: Option<f64>,
     },
 }
 
@@ -399,31 +418,40 @@ pub fn adaptive_samples(
     // The lifted normals, when the metric has them.
     let lifted_normals: Option<Vec<DVec3>> = match metric {
         EdgeMetric::Euclidean => None,
-        EdgeMetric::Lifted { scale } => {
+        EdgeMetric::Lifted {
+            scale,
+            max_scaled_curvature,
+        } => {
             let scale = if scale.is_finite() {
                 scale.max(0.0)
             } else {
                 0.0
             };
+            let normals = surface.vertex_normals();
             Some(
-                surface
-                    .vertex_normals()
-                    .into_iter()
-                    .map(|n| n * scale)
-                    .collect(),
+                match max_scaled_curvature.filter(|c| c.is_finite() && *c > 0.0) {
+                    None => normals.into_iter().map(|n| n * scale).collect(),
+                    Some(cap) => normals
+                        .into_iter()
+                        .zip(capped_lift_scales(surface, scale, cap))
+                        .map(|(n, s)| n * s)
+                        .collect(),
+                },
             )
         }
     };
     for &[a, b] in adjacency.edges() {
         let (pa, pb) = (positions[a as usize], positions[b as usize]);
         let h = sizes.lengths[a as usize].min(sizes.lengths[b as usize]);
-        let length = match &lifted_normals {
-            None => pa.distance(pb),
-            Some(n) => {
-                (pa.distance_squared(pb) + n[a as usize].distance_squared(n[b as usize])).sqrt()
-            }
+        let spatial = pa.distance(pb);
+        let (length, floor) = match &lifted_normals {
+            None => (spatial, 0.0),
+            Some(n) => (
+                (pa.distance_squared(pb) + n[a as usize].distance_squared(n[b as usize])).sqrt(),
+                bounds.lifted_spatial_min_factor * h,
+            ),
         };
-        if length < bounds.min_factor * h {
+        if length < bounds.min_factor * h || spatial < floor {
             report.short_edges += 1;
             // A matching: an edge collapses only if neither end point went with an earlier
             // one, so each collapse trades two seeds for one. (Collapsing every short edge
@@ -435,7 +463,7 @@ pub fn adaptive_samples(
                 removed[b as usize] = true;
                 midpoints.push(((pa + pb) * 0.5, SeedOrigin::Midpoint(a, b)));
             }
-        } else if length > bounds.max_factor * h {
+        } else if length > bounds.max_factor * h && spatial >= 2.0 * floor {
             report.long_edges += 1;
             midpoints.push(((pa + pb) * 0.5, SeedOrigin::Midpoint(a, b)));
         }

@@ -370,10 +370,14 @@ impl FrontTracker {
                 // An anisotropic remeshing's seeds are spaced in its lifted space.
                 let metric = match config.remesh.cvt.dimension {
                     Dimension::Isotropic => EdgeMetric::Euclidean,
-                    Dimension::Anisotropic { factor } => EdgeMetric::Lifted {
+                    Dimension::Anisotropic {
+                        factor,
+                        max_scaled_curvature,
+                    } => EdgeMetric::Lifted {
                         scale: advected
                             .bounding_box()
                             .map_or(0.0, |(lo, hi)| factor * (hi - lo).length()),
+                        max_scaled_curvature,
                     },
                 };
                 let sample = |sizing: &Sizing, metric| {
@@ -611,7 +615,11 @@ fn retry_config<'a>(
     retry: &RemeshRetry,
     attempt: usize,
 ) -> Cow<'a, RemeshConfig> {
-    let Dimension::Anisotropic { factor } = base.cvt.dimension else {
+    let Dimension::Anisotropic {
+        factor,
+        max_scaled_curvature,
+    } = base.cvt.dimension
+    else {
         return Cow::Borrowed(base);
     };
     if attempt == 0 {
@@ -624,6 +632,7 @@ fn retry_config<'a>(
         let exponent = i32::try_from(attempt).unwrap_or(i32::MAX);
         Dimension::Anisotropic {
             factor: factor * retry.anisotropy_per_retry.powi(exponent),
+            max_scaled_curvature,
         }
     };
     Cow::Owned(config)
@@ -814,6 +823,12 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
                 expected: "0 <= min_factor < max_factor, both finite",
             });
         }
+        if !(b.lifted_spatial_min_factor >= 0.0 && b.lifted_spatial_min_factor.is_finite()) {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.edge_bounds.lifted_spatial_min_factor",
+                expected: "finite and >= 0",
+            });
+        }
         if let Some(field) = remeshing.sizing.invalid_field() {
             let (field, expected) = match field {
                 "angle_per_edge" => ("remeshing.sizing.angle_per_edge", "finite and > 0"),
@@ -886,8 +901,16 @@ mod tests {
                 .collect()
         };
         assert_eq!(dimensions(&base), vec![Dimension::Isotropic; 4]);
-        base.cvt.dimension = Dimension::Anisotropic { factor: 0.04 };
-        let factor = |f| Dimension::Anisotropic { factor: f };
+        let cap = Some(1.0);
+        base.cvt.dimension = Dimension::Anisotropic {
+            factor: 0.04,
+            max_scaled_curvature: cap,
+        };
+        // The cap stays as the factor weakens.
+        let factor = |f| Dimension::Anisotropic {
+            factor: f,
+            max_scaled_curvature: cap,
+        };
         assert_eq!(
             dimensions(&base),
             vec![

@@ -45,6 +45,7 @@ fn jittered_seeds_stay_on_their_edges_and_follow_their_stream() {
     let bounds = EdgeBounds {
         min_factor: 0.0,
         max_factor: 1.0,
+        ..EdgeBounds::default()
     };
     let reference = mesh.mean_edge_length();
     let samples = adaptive_samples(

@@ -168,8 +168,10 @@ fn invalid_parameters_are_named() {
 
 /// The lifted metric with scale `s = 2R` on a sphere of radius `R`: the unit normals are
 /// nearly radial, so `|Δn| ≈ |Δx| / R` and every edge is about `√5` times longer than in
-/// space (the shortest edge is more than half the longest). With the band's top just above the longest edge, the Euclidean sampling splits
-/// nothing and the lifted one every edge; at scale 0 the lifted sampling is the Euclidean one.
+/// space (the shortest edge is more than half the longest). With the band's top just above
+/// the longest edge, the Euclidean sampling splits nothing and the lifted one every edge
+/// (none when the lifting is capped hard); at scale 0 the lifted sampling is the Euclidean
+/// one.
 #[test]
 fn lifted_edges_across_a_bend_are_longer() {
     let radius = 0.5;
@@ -188,6 +190,7 @@ fn lifted_edges_across_a_bend_are_longer() {
     let bounds = EdgeBounds {
         min_factor: 0.0,
         max_factor: 1.001 * longest / reference,
+        ..EdgeBounds::default()
     };
     let draw = |metric| {
         adaptive_samples(&mesh, reference, &Sizing::Uniform, bounds, metric).expect("sample")
@@ -196,8 +199,64 @@ fn lifted_edges_across_a_bend_are_longer() {
     assert_eq!(euclidean.report.long_edges, 0);
     let lifted = draw(EdgeMetric::Lifted {
         scale: 2.0 * radius,
+        max_scaled_curvature: None,
     });
     assert_eq!(lifted.report.long_edges, lengths.len());
     assert_eq!(lifted.seeds.len(), p.len() + lengths.len());
-    assert_eq!(draw(EdgeMetric::Lifted { scale: 0.0 }), euclidean);
+    // Capped at s·κ = 0.01 the lifting all but vanishes on the sphere: nothing is split.
+    let capped = draw(EdgeMetric::Lifted {
+        scale: 2.0 * radius,
+        max_scaled_curvature: Some(0.01),
+    });
+    assert_eq!(capped.report.long_edges, 0);
+    assert_eq!(
+        draw(EdgeMetric::Lifted {
+            scale: 0.0,
+            max_scaled_curvature: None
+        }),
+        euclidean
+    );
+}
+
+/// The spatial floor of the lifted metric: with a lifting so strong that every edge of a
+/// sphere is far too long in the lifted space, the sampling splits every edge when the
+/// floor is 0, and splits none (collapsing a matching instead) when the floor is above the
+/// longest edge in space. The Euclidean metric ignores the floor.
+#[test]
+fn lifted_edges_short_in_space_collapse_whatever_their_normals() {
+    let radius = 0.5;
+    let mesh = icosphere(DVec3::ZERO, radius, 6);
+    let p = mesh.positions();
+    let adjacency = Adjacency::try_new(&mesh).expect("adjacency");
+    let edges = adjacency.edges().len();
+    let longest = adjacency
+        .edges()
+        .iter()
+        .map(|&[a, b]| p[a as usize].distance(p[b as usize]))
+        .fold(0.0, f64::max);
+    let reference = mesh.mean_edge_length();
+    let draw = |floor: f64, metric| {
+        let bounds = EdgeBounds {
+            min_factor: 0.5,
+            max_factor: 1.5,
+            lifted_spatial_min_factor: floor,
+        };
+        adaptive_samples(&mesh, reference, &Sizing::Uniform, bounds, metric).expect("sample")
+    };
+    let strong = EdgeMetric::Lifted {
+        scale: 100.0 * radius,
+        max_scaled_curvature: None,
+    };
+    let unfloored = draw(0.0, strong);
+    assert_eq!(unfloored.report.long_edges, edges);
+    assert_eq!(unfloored.report.short_edges, 0);
+    let floored = draw(1.01 * longest / reference, strong);
+    assert_eq!(floored.report.long_edges, 0);
+    assert_eq!(floored.report.short_edges, edges);
+    assert!(floored.report.collapsed_edges > 0);
+    assert!(floored.seeds.len() < p.len());
+    assert_eq!(
+        draw(1.01 * longest / reference, EdgeMetric::Euclidean),
+        draw(0.0, EdgeMetric::Euclidean)
+    );
 }

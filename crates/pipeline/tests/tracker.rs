@@ -114,6 +114,7 @@ fn adaptive_sampling_follows_the_edge_band() {
         let bounds = EdgeBounds {
             min_factor,
             max_factor,
+            ..EdgeBounds::default()
         };
         adaptive_samples(
             &mesh,

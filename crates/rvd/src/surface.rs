@@ -93,12 +93,30 @@ impl Surface<6> {
         if !scale.is_finite() {
             return Err(RvdError::BadConfig { field: "scale" });
         }
+        Self::lifted_with_scales(mesh, &vec![scale; mesh.positions().len()])
+    }
+
+    /// The mesh lifted with a scale per vertex: vertex `v` becomes `(x_v, s_v·n_v)`, `n_v`
+    /// as in [`Surface::lifted`] (which is this with every `s_v` equal). Fails if `scales`
+    /// is not one finite value per vertex.
+    pub fn lifted_with_scales(mesh: &TriMesh, scales: &[f64]) -> Result<Self, RvdError> {
+        if scales.len() != mesh.positions().len() {
+            return Err(RvdError::LengthMismatch {
+                what: "vertex lift scales",
+                expected: mesh.positions().len(),
+                found: scales.len(),
+            });
+        }
+        if !scales.iter().all(|s| s.is_finite()) {
+            return Err(RvdError::BadConfig { field: "scales" });
+        }
         let normals = mesh.vertex_normals();
         let points = mesh
             .positions()
             .iter()
             .zip(&normals)
-            .map(|(&x, &n)| lift_point(x, n, scale))
+            .zip(scales)
+            .map(|((&x, &n), &s)| lift_point(x, n, s))
             .collect();
         Self::try_new(points, mesh.triangles().to_vec())
     }

@@ -209,5 +209,33 @@ fn oracle_6d() {
                 &RvdConfig::default(),
             );
         }
+        // A scale per vertex (a capped lifting): still flat triangles in R^6.
+        let scales: Vec<f64> = (0..mesh.positions().len())
+            .map(|v| s * (0.2 + 0.8 * ((v * 37 % 101) as f64 / 100.0)))
+            .collect();
+        let varied = Surface::lifted_with_scales(&mesh, &scales).unwrap();
+        let (points, normals) = surface_points(&mesh, 80, 0.0, 14);
+        let seeds = lift_seeds(&points, &normals, 0.6 * s).unwrap();
+        check(
+            &format!("{name}/6d/vertex-scales"),
+            &varied,
+            &seeds,
+            &RvdConfig::default(),
+        );
     }
+}
+
+/// Equal vertex scales are the uniform lifting, bit for bit; a wrong count or a non-finite
+/// scale is refused.
+#[test]
+fn vertex_scales_generalise_the_uniform_lifting() {
+    let (_, mesh) = meshes().into_iter().next().unwrap();
+    let n = mesh.positions().len();
+    let uniform = Surface::lifted(&mesh, 0.25).unwrap();
+    let same = Surface::lifted_with_scales(&mesh, &vec![0.25; n]).unwrap();
+    assert_eq!(uniform.points(), same.points());
+    assert!(Surface::lifted_with_scales(&mesh, &vec![0.25; n - 1]).is_err());
+    let mut bad = vec![0.25; n];
+    bad[n / 2] = f64::NAN;
+    assert!(Surface::lifted_with_scales(&mesh, &bad).is_err());
 }
