@@ -3,7 +3,9 @@
 //! run against thresholds, with every frame checked for closedness, orientation,
 //! manifoldness and self-intersections. Writes `out/validate/report.md` with a table per
 //! scenario, plots of volume, vertex count and quality over time, and a render strip of the
-//! Enright surface like Fig. 1 of Lopez & Lévy 2012.
+//! Enright surface like Fig. 1 of Lopez & Lévy 2012. When the isotropic and the anisotropic
+//! Enright cases both run in full, the anisotropic one is also judged on ending the stretch
+//! (t = 1.5) with fewer vertices.
 //!
 //! `--quick` runs coarse, short versions (for CI): only the invariants and completion are
 //! judged then, since the accuracy thresholds are stated for the full resolution.
@@ -171,6 +173,17 @@ pub fn command(args: &Args) -> Result<(), String> {
             );
         }
         outcomes.push(outcome);
+    }
+    if !quick {
+        if let Some((case, check)) = anisotropic_vertex_check(&outcomes) {
+            println!(
+                "  [{}] {} ({})",
+                if check.passed { "pass" } else { "FAIL" },
+                check.what,
+                outcomes[case].name
+            );
+            outcomes[case].checks.push(check);
+        }
     }
     let report = write_report(&out, &outcomes, quick)?;
     let failed: usize = outcomes
@@ -383,10 +396,31 @@ fn shape_error(scenario: &Scenario, initial: &TriMesh, last: Option<&TriMesh>) -
     hausdorff_distance(last, &reference).ok().map(|d| d / scale)
 }
 
-fn change_near(rows: &[MetricsRow], time: f64) -> f64 {
+/// The row whose time is nearest to `time` (the first of equally near ones).
+fn row_near(rows: &[MetricsRow], time: f64) -> Option<&MetricsRow> {
     rows.iter()
         .min_by(|a, b| (a.time - time).abs().total_cmp(&(b.time - time).abs()))
-        .map_or(f64::NAN, |r| r.volume_change_pct)
+}
+
+fn change_near(rows: &[MetricsRow], time: f64) -> f64 {
+    row_near(rows, time).map_or(f64::NAN, |r| r.volume_change_pct)
+}
+
+/// The anisotropic Enright variant must end the stretch (t = 1.5) with fewer vertices than
+/// the isotropic run (issue 5): judged when both ran in full in this invocation, as a check
+/// added to the anisotropic case.
+fn anisotropic_vertex_check(outcomes: &[Outcome]) -> Option<(usize, Check)> {
+    let find = |name: &str| outcomes.iter().position(|o| o.name == name);
+    let (iso, aniso) = (find("enright")?, find("enright-anisotropic")?);
+    let count = |o: &Outcome| row_near(&o.rows, 1.5).map(|r| r.vertices);
+    let (i, a) = (count(&outcomes[iso])?, count(&outcomes[aniso])?);
+    Some((
+        aniso,
+        Check {
+            what: format!("{a} vertices at t = 1.5, fewer than the isotropic run's {i}"),
+            passed: a < i,
+        },
+    ))
 }
 
 fn fold(rows: &[MetricsRow], value: impl Fn(&MetricsRow) -> f64, pick: fn(f64, f64) -> f64) -> f64 {
@@ -465,11 +499,7 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
         let end_time = o.rows.last().map_or(0.0, |r| r.time);
         let start_time = o.rows[0].time;
         let half = 0.5 * (start_time + end_time);
-        let near = |t: f64| {
-            o.rows
-                .iter()
-                .min_by(|a, b| (a.time - t).abs().total_cmp(&(b.time - t).abs()))
-        };
+        let near = |t: f64| row_near(&o.rows, t);
         let steps = (o.rows.len() - 1).max(1) as f64;
         let mean = |f: &dyn Fn(&MetricsRow) -> f64| o.rows[1..].iter().map(f).sum::<f64>() / steps;
         let _ = writeln!(md, "\n| figure | value |\n|---|---|");
