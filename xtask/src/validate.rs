@@ -40,7 +40,7 @@ const MIN_MEAN_RADIUS_RATIO: f64 = 0.95;
 /// The anisotropic variant's lifting: `s` over the bounding-box diagonal, and the cap on
 /// `s·κ` ([`meniscus_cvt::capped_lift_scales`]).
 const ANISOTROPIC_FACTOR: f64 = 0.03;
-const ANISOTROPIC_MAX_SCALED_CURVATURE: f64 = 1.0;
+const ANISOTROPIC_MAX_SCALED_CURVATURE: f64 = 1.5;
 
 /// How a case departs from its scenario file.
 #[derive(Clone, Copy, PartialEq)]
@@ -61,6 +61,9 @@ enum Variant {
     /// with `s = 0.04` most steps were kept at the retry's 0.02 while sampled for 0.04
     /// (29,460 vertices at step 142, rising by about 300 a step, against the isotropic run's
     /// 30,943 at t = 1.5); with 0.02 the sheet's tips were lost (shape error 10.6 % at t = 3).
+    /// From step 0 with `s = 0.03`: cap 1 gave 19,665 vertices at t = 1.5 and a shape error
+    /// of 4.85 %, cap 1.5 gave 19,300 and 3.80 % with fewer retries; `s = 0.035` with cap 1
+    /// failed at step 144 (every attempt's dual non-manifold), so the margin is not wide.
     Anisotropic,
 }
 
