@@ -1,12 +1,13 @@
 //! The lifting scale of an anisotropic CVT, capped where the surface bends sharply.
 //!
 //! The 6-D lifting `(x, s·n)` stretches a bend of curvature `κ` by `√(1 + s²κ²)` across.
-//! Where `s·κ` reaches several units (the rim of the Enright sheet, where `s = 0.04` of the
-//! box diagonal meets radii of a few thousandths) the restricted Voronoi cells break into
-//! pieces faster than the ball-property repair can insert seeds: each inserted seed left about
-//! two new violations, and every attempt of those steps failed. Capping `s·κ` per vertex keeps
-//! the lifting where it helps (long cells along gentle bends) and makes it nearly isotropic
-//! at sharp ones.
+//! Where `s·κ` reaches several units (near the rim of the Enright sheet, where the normal
+//! turned by 0.1–0.3 rad over one to three thousandths and `s` was 0.04 of a box diagonal near
+//! 1: `s·κ` from about 1 to 10) the restricted Voronoi cells break into pieces faster than the
+//! ball-property repair can insert seeds: the violations doubled with each repair round, and
+//! half the steps from 107 to 191 fell back to an isotropic remeshing. Capping `s·κ` per
+//! vertex keeps the lifting where it helps (long cells along gentle bends) and makes it
+//! nearly isotropic at sharp ones.
 
 use meniscus_mesh::TriMesh;
 
