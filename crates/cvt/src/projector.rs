@@ -195,9 +195,10 @@ impl SurfaceProjector {
         value(tri[0]) * u + value(tri[1]) * v + value(tri[2]) * w
     }
 
-    /// The interpolated unit normal at a projection: the barycentric blend of the area-weighted
-    /// vertex normals ([`meniscus_rvd::vertex_normals`], the normals of the lifted surface),
-    /// normalised; the triangle's own normal where the blend vanishes, zero if that does too.
+    /// The interpolated unit normal at a projection: the barycentric blend of the
+    /// area-weighted vertex normals ([`meniscus_mesh::TriMesh::vertex_normals`], the normals
+    /// of the lifted surface), normalised; the triangle's own normal where the blend
+    /// vanishes, zero if that does too.
     pub fn normal(&self, p: &Projection) -> DVec3 {
         let Some(tri) = self.triangles.get(p.triangle as usize) else {
             return DVec3::ZERO;
