@@ -1,7 +1,8 @@
 //! The meniscus runner: `cargo xtask <command>`.
 //!
-//! - `run <scenario|file.ron> [--out DIR] [--steps N] [--threads N]`: runs a scenario, writing
-//!   glTF frames and sequence, `metrics.csv`, volume plots and `summary.json`.
+//! - `run <scenario|file.ron> [--out DIR] [--steps N] [--threads N] [--resume]`: runs a
+//!   scenario, writing glTF frames and sequence, `metrics.csv`, volume plots and
+//!   `summary.json`, and a checkpoint with every frame to resume from.
 //! - `check-gltf DIR`: runs the Khronos glTF-Validator on every `.glb` under DIR.
 //! - `validate [--quick]`: the validation suite against its thresholds, with its report.
 //! - `remesh IN OUT --vertices N`: remeshes a surface file and prints its quality.
@@ -32,10 +33,12 @@ use std::process::ExitCode;
 const USAGE: &str = "usage: cargo xtask <command>
 
 commands:
-  run <scenario|file.ron> [--out DIR] [--steps N] [--threads N] [--quiet]
+  run <scenario|file.ron> [--out DIR] [--steps N] [--threads N] [--quiet] [--resume]
       run a scenario of fixtures/scenarios (enright, curl-noise, rotation, ...) or a RON file;
       writes DIR (default out/<scenario>/): sequence.glb, frames/, metrics.csv,
-      volume.svg, volume.png, summary.json
+      volume.svg, volume.png, summary.json, and with every frame metrics.csv and
+      checkpoint.ron. --resume goes on from DIR's checkpoint (same scenario settings; a
+      larger --steps extends a finished run) and writes what an uninterrupted run writes
   validate [--quick] [--out DIR] [--only NAME,...]
       run the validation suite (Enright isotropic with and without volume optimisation,
       Enright anisotropic, both curl-noise flows, rigid rotation) against thresholds, checking
@@ -158,8 +161,8 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     };
     let result = match command.as_str() {
-        "run" => Args::parse(rest, &["quiet"]).and_then(|args| {
-            args.only(&["out", "steps", "threads", "quiet"])?;
+        "run" => Args::parse(rest, &["quiet", "resume"]).and_then(|args| {
+            args.only(&["out", "steps", "threads", "quiet", "resume"])?;
             run::command(&args)
         }),
         "check-gltf" => Args::parse(rest, &[]).and_then(|args| {

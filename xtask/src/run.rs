@@ -1,26 +1,63 @@
 //! `cargo xtask run`: one scenario from its initial surface to its last step, with a progress
 //! bar, writing glTF frames and sequence, `metrics.csv`, volume plots and `summary.json`.
+//!
+//! With every frame the run also writes `metrics.csv` (the rows so far) and `checkpoint.ron`
+//! (the scenario, the tracker's [`Checkpoint`], the surface and the rows, floats in RON's
+//! round-trip form), each atomically. `--resume` goes on from that checkpoint: the sequence
+//! is rebuilt from the frame files, and every output except the wall times is the one an
+//! uninterrupted run writes, bit for bit. A finished run can be extended the same way, with a
+//! larger `--steps`.
 
-use std::fmt::Write as _;
+use std::fmt::{self, Write as _};
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use meniscus_cvt::Dimension;
 use meniscus_io::gltf::write_frame_glb;
 use meniscus_io::{FrameInfo, GltfConfig, GltfSequenceWriter};
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::quality::QualityReport;
-use meniscus_pipeline::{FrontTracker, PhaseTimings, StepReport};
-use serde::Serialize;
+use meniscus_pipeline::{Checkpoint, FrontTracker, PhaseTimings, StepReport};
+use serde::{Deserialize, Serialize};
 
 use crate::plot::{Panel, Series, write_figure};
 use crate::scenario::{self, Scenario};
 use crate::{Args, workspace_root};
 
-/// One row of `metrics.csv`.
-#[derive(Clone, Debug)]
+/// The quality figures of a state that `metrics.csv` records (from a [`QualityReport`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RowQuality {
+    /// Smallest triangle angle, in degrees.
+    pub min_angle_deg: f64,
+    /// Largest triangle angle, in degrees.
+    pub max_angle_deg: f64,
+    /// Mean over the triangles of their smallest angle, in degrees.
+    pub mean_min_angle_deg: f64,
+    /// Smallest radius ratio.
+    pub min_radius_ratio: f64,
+    /// Mean radius ratio.
+    pub mean_radius_ratio: f64,
+}
+
+impl From<&QualityReport> for RowQuality {
+    fn from(q: &QualityReport) -> Self {
+        Self {
+            min_angle_deg: q.min_angle_deg,
+            max_angle_deg: q.max_angle_deg,
+            mean_min_angle_deg: q.mean_min_angle_deg,
+            min_radius_ratio: q.min_radius_ratio,
+            mean_radius_ratio: q.mean_radius_ratio,
+        }
+    }
+}
+
+/// One row of `metrics.csv` (serde: the checkpoint keeps the rows at full precision).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MetricsRow {
     /// Step index (0 for the initial surface).
     pub step: u64,
@@ -37,7 +74,7 @@ pub struct MetricsRow {
     /// Surface area.
     pub area: f64,
     /// Triangle quality.
-    pub quality: QualityReport,
+    pub quality: RowQuality,
     /// Wall time of the step, in seconds.
     pub step_seconds: f64,
     /// Wall time per phase.
@@ -88,7 +125,7 @@ impl MetricsRow {
             volume: mesh.signed_volume(),
             volume_change_pct: 0.0,
             area: mesh.area(),
-            quality: QualityReport::of(mesh),
+            quality: RowQuality::from(&QualityReport::of(mesh)),
             step_seconds: 0.0,
             timings: PhaseTimings::default(),
             volume_advected: mesh.signed_volume(),
@@ -115,7 +152,7 @@ impl MetricsRow {
             volume: report.volume,
             volume_change_pct: report.volume_change_pct,
             area: report.area,
-            quality: report.quality.clone(),
+            quality: RowQuality::from(&report.quality),
             step_seconds: report.timings.total(),
             timings: report.timings.clone(),
             volume_advected: report.volumes.advected,
@@ -226,7 +263,7 @@ pub struct RunSummary {
     pub step_seconds: f64,
     /// Rayon worker threads.
     pub threads: usize,
-    /// Frames written.
+    /// Frames in `sequence.glb`.
     pub frames: usize,
 }
 
@@ -257,7 +294,12 @@ pub fn command(args: &Args) -> Result<(), String> {
     } else {
         Progress::Lines
     };
-    let summary = pool.install(|| run_scenario(&scenario, &path, &out, progress))?;
+    let start = if args.flag("resume") {
+        Some(RunCheckpoint::read(&out.join(CHECKPOINT_FILE), &scenario)?)
+    } else {
+        None
+    };
+    let summary = pool.install(|| run_scenario(&scenario, &path, &out, progress, start))?;
     println!(
         "{}: {} steps, volume change {:+.4} % (range {:+.4} .. {:+.4} %), {} -> {} vertices, \
          min angle {:.2} deg, {:.2} s on {} threads; wrote {}",
@@ -274,6 +316,114 @@ pub fn command(args: &Args) -> Result<(), String> {
         out.display()
     );
     Ok(())
+}
+
+/// The checkpoint a run writes beside its frames.
+const CHECKPOINT_FILE: &str = "checkpoint.ron";
+
+/// `checkpoint.ron`: everything a run needs to go on from a step (see the module doc).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunCheckpoint {
+    /// The scenario as run; a resumed run must have the same one, `steps` aside.
+    scenario: Scenario,
+    /// The tracker's state besides its surface and configuration.
+    tracker: Checkpoint,
+    /// The surface's vertices.
+    positions: Vec<[f64; 3]>,
+    /// The surface's triangles.
+    triangles: Vec<[u32; 3]>,
+    /// One row per state so far, the initial one first.
+    rows: Vec<MetricsRow>,
+    /// Wall time inside tracker steps so far, in seconds.
+    step_seconds: f64,
+}
+
+impl RunCheckpoint {
+    fn of(
+        scenario: &Scenario,
+        tracker: &FrontTracker,
+        rows: &[MetricsRow],
+        step_seconds: f64,
+    ) -> Self {
+        let surface = tracker.surface();
+        Self {
+            scenario: scenario.clone(),
+            tracker: tracker.checkpoint(),
+            positions: surface.positions().iter().map(|p| p.to_array()).collect(),
+            triangles: surface.triangles().to_vec(),
+            rows: rows.to_vec(),
+            step_seconds,
+        }
+    }
+
+    fn write(&self, file: &Path) -> Result<(), String> {
+        let text = ron::ser::to_string(self).map_err(|e| format!("{}: {e}", file.display()))?;
+        meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
+    }
+
+    /// Reads `file` and checks it against `scenario` (the one about to run): the same
+    /// settings, fewer steps taken than it asks for, and a consistent state.
+    fn read(file: &Path, scenario: &Scenario) -> Result<Resume, String> {
+        let at = |e: &dyn fmt::Display| format!("{}: {e}", file.display());
+        let text = std::fs::read_to_string(file).map_err(|e| {
+            at(&format_args!(
+                "cannot read the checkpoint to resume from ({e})"
+            ))
+        })?;
+        let checkpoint: RunCheckpoint = ron::from_str(&text).map_err(|e| at(&e))?;
+        let settings = |s: &Scenario| {
+            let mut s = s.clone();
+            s.steps = 0;
+            ron::ser::to_string(&s).unwrap_or_default()
+        };
+        if settings(&checkpoint.scenario) != settings(scenario) {
+            return Err(at(&format_args!(
+                "written by a run of other settings than scenario {:?}'s now; run without \
+                 --resume, or into another --out",
+                scenario.name
+            )));
+        }
+        let taken = checkpoint.tracker.steps_taken;
+        if taken >= scenario.steps {
+            return Err(at(&format_args!(
+                "the run is at step {taken} already; ask for more with --steps"
+            )));
+        }
+        let consistent = checkpoint.rows.len() as u64 == taken + 1
+            && checkpoint
+                .rows
+                .iter()
+                .zip(0..)
+                .all(|(row, k)| row.step == k);
+        if !consistent {
+            return Err(at(&format_args!(
+                "{} rows of metrics for {taken} steps taken",
+                checkpoint.rows.len()
+            )));
+        }
+        let positions = checkpoint
+            .positions
+            .iter()
+            .map(|&p| DVec3::from_array(p))
+            .collect();
+        let surface = TriMesh::try_new(positions, checkpoint.triangles)
+            .map_err(|e| at(&format_args!("surface: {e}")))?;
+        let tracker = FrontTracker::resume(surface, scenario.tracker.clone(), checkpoint.tracker)
+            .map_err(|e| at(&e))?;
+        Ok(Resume {
+            tracker,
+            rows: checkpoint.rows,
+            step_seconds: checkpoint.step_seconds,
+        })
+    }
+}
+
+/// A run to go on with: its tracker and what it measured so far.
+pub struct Resume {
+    tracker: FrontTracker,
+    rows: Vec<MetricsRow>,
+    step_seconds: f64,
 }
 
 /// The outcome of [`simulate`].
@@ -300,29 +450,74 @@ pub enum Progress {
     Lines,
 }
 
-/// Runs `scenario` (read from `path`) step by step, showing `progress`, calling `observe`
-/// with the initial surface and after every step.
+/// What [`simulate`] shows its observer after each state.
+pub struct Observed<'a> {
+    /// The tracker, holding the state just reached.
+    pub tracker: &'a FrontTracker,
+    /// The rows so far, the current state's last.
+    pub rows: &'a [MetricsRow],
+    /// Wall time inside tracker steps so far, in seconds.
+    pub step_seconds: f64,
+    /// Whether this is the run's last state.
+    pub last: bool,
+}
+
+impl Observed<'_> {
+    /// The current surface.
+    pub fn surface(&self) -> &TriMesh {
+        self.tracker.surface()
+    }
+
+    /// The current state's row.
+    pub fn row(&self) -> &MetricsRow {
+        self.rows
+            .last()
+            .expect("simulate observes after pushing a row")
+    }
+}
+
+/// Runs `scenario` (read from `path`) step by step, from its initial surface or from `start`,
+/// showing `progress`, calling `observe` with the initial surface (not when resuming) and
+/// after every step.
 pub fn simulate(
     scenario: &Scenario,
     path: &Path,
     progress: Progress,
-    mut observe: impl FnMut(&TriMesh, &MetricsRow, bool) -> Result<(), String>,
+    start: Option<Resume>,
+    mut observe: impl FnMut(&Observed<'_>) -> Result<(), String>,
 ) -> Result<Simulation, String> {
     let surface = scenario.initial_surface(path).map_err(|e| e.to_string())?;
     let field = scenario
         .field
         .build()
         .map_err(|e| format!("{}: field: {e}", path.display()))?;
-    let mut tracker =
-        FrontTracker::new(surface.clone(), scenario.tracker.clone()).map_err(|e| e.to_string())?;
-    let mut rows = vec![MetricsRow::initial(tracker.surface(), scenario.start_time)];
-    observe(tracker.surface(), &rows[0], false)?;
+    let (mut tracker, mut rows, mut step_seconds) = match start {
+        Some(Resume {
+            tracker,
+            rows,
+            step_seconds,
+        }) => (tracker, rows, step_seconds),
+        None => {
+            let tracker = FrontTracker::new(surface.clone(), scenario.tracker.clone())
+                .map_err(|e| e.to_string())?;
+            let rows = vec![MetricsRow::initial(tracker.surface(), scenario.start_time)];
+            observe(&Observed {
+                tracker: &tracker,
+                rows: &rows,
+                step_seconds: 0.0,
+                last: false,
+            })?;
+            (tracker, rows, 0.0)
+        }
+    };
+    let first = tracker.checkpoint().steps_taken;
 
     let bar = if progress == Progress::Bar {
         ProgressBar::new(scenario.steps)
     } else {
         ProgressBar::hidden()
     };
+    bar.set_position(first);
     let started = Instant::now();
     let line_every = (scenario.steps / 20).max(1);
     bar.set_style(
@@ -333,16 +528,21 @@ pub fn simulate(
         .progress_chars("=> "),
     );
     bar.set_prefix(scenario.name.clone());
-    let mut step_seconds = 0.0;
-    for k in 0..scenario.steps {
+    for k in first..scenario.steps {
         // Times from the step index, not by accumulation, so t = T lands exactly.
         let t = scenario.start_time + k as f64 * scenario.dt;
         let report = tracker
             .step(field.as_ref(), t, scenario.dt)
             .map_err(|e| e.to_string())?;
         step_seconds += report.timings.total();
-        let row = MetricsRow::from_report(&report);
-        observe(tracker.surface(), &row, k + 1 == scenario.steps)?;
+        rows.push(MetricsRow::from_report(&report));
+        observe(&Observed {
+            tracker: &tracker,
+            rows: &rows,
+            step_seconds,
+            last: k + 1 == scenario.steps,
+        })?;
+        let row = rows.last().expect("pushed above");
         bar.set_message(format!(
             "t={:.3} V{:+.4}% {} vertices",
             row.time, row.volume_change_pct, row.vertices
@@ -360,7 +560,6 @@ pub fn simulate(
                 started.elapsed().as_secs_f64()
             );
         }
-        rows.push(row);
     }
     bar.finish_and_clear();
     Ok(Simulation {
@@ -371,12 +570,19 @@ pub fn simulate(
     })
 }
 
-/// Runs `scenario` (read from `path`) and writes every output into `out`.
+/// The file of the frame of step `step`.
+fn frame_file(frames_dir: &Path, step: u64) -> PathBuf {
+    frames_dir.join(format!("frame_{step:04}.glb"))
+}
+
+/// Runs `scenario` (read from `path`), from its initial surface or from `start`, and writes
+/// every output into `out`.
 pub fn run_scenario(
     scenario: &Scenario,
     path: &Path,
     out: &Path,
     progress: Progress,
+    start: Option<Resume>,
 ) -> Result<RunSummary, String> {
     let started = Instant::now();
     let frames_dir = out.join("frames");
@@ -386,21 +592,39 @@ pub fn run_scenario(
         ..GltfConfig::default()
     };
     let mut sequence = GltfSequenceWriter::new(gltf_config.clone()).map_err(|e| e.to_string())?;
-    let mut frames = 0;
     let every = scenario.output.frame_every;
-    let simulation = simulate(scenario, path, progress, |mesh, row, last| {
-        if every == 0 || (row.step % every != 0 && !last) {
+    if let Some(resume) = &start {
+        // The frames an uninterrupted run would have pushed so far: every `every`-th step's
+        // (a shorter run's last frame, off that cadence, is not one of them).
+        for row in resume
+            .rows
+            .iter()
+            .filter(|r| every > 0 && r.step % every == 0)
+        {
+            let file = frame_file(&frames_dir, row.step);
+            let bytes = std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+            sequence
+                .push_frame_glb(&bytes)
+                .map_err(|e| format!("{}: {e}", file.display()))?;
+        }
+    }
+    let checkpoint_file = out.join(CHECKPOINT_FILE);
+    let simulation = simulate(scenario, path, progress, start, |state| {
+        let (mesh, row) = (state.surface(), state.row());
+        if every == 0 || (row.step % every != 0 && !state.last) {
             return Ok(());
         }
         let info = FrameInfo::new(row.step, row.time)
             .with_extra("volume_change_pct", row.volume_change_pct)
             .with_extra("vertices", row.vertices as u64);
-        let file = frames_dir.join(format!("frame_{:04}.glb", row.step));
+        let file = frame_file(&frames_dir, row.step);
         write_frame_glb(&file, mesh, &info, &gltf_config).map_err(|e| e.to_string())?;
         sequence.push_frame(mesh, info).map_err(|e| e.to_string())?;
-        frames += 1;
-        Ok(())
+        write_metrics(out, state.rows)?;
+        RunCheckpoint::of(scenario, state.tracker, state.rows, state.step_seconds)
+            .write(&checkpoint_file)
     })?;
+    let sequence_frames = sequence.frame_count();
     if every > 0 {
         sequence
             .finish(out.join("sequence.glb"))
@@ -437,7 +661,7 @@ pub fn run_scenario(
         wall_seconds: started.elapsed().as_secs_f64(),
         step_seconds: simulation.step_seconds,
         threads: rayon::current_num_threads(),
-        frames,
+        frames: sequence_frames,
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     meniscus_io::write_atomic(out.join("summary.json"), json.as_bytes())
@@ -531,4 +755,138 @@ pub fn load_reference(file: &str) -> Option<ReferenceCurves> {
         }
     }
     Some(curves)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A coarse sphere in the Enright field: a few hundred vertices, remeshed every step.
+    const SCENARIO: &str = "(
+        name: \"resume-check\",
+        surface: Sphere(center: (0.35, 0.35, 0.35), radius: 0.15, mean_edge: 0.03),
+        field: Enright((period: 3.0, modulation: ElTopoSine)),
+        dt: 0.05,
+        steps: 6,
+        tracker: (integrator: Rk4),
+        output: (frame_every: 2),
+    )";
+
+    fn scenario(steps: u64) -> Scenario {
+        let mut scenario = Scenario::parse(SCENARIO, Path::new("resume-check.ron")).unwrap();
+        scenario.steps = steps;
+        scenario
+    }
+
+    /// Runs `steps` steps into `out`, from its checkpoint when `resume`.
+    fn run(out: &Path, steps: u64, resume: bool) -> Result<RunSummary, String> {
+        let scenario = scenario(steps);
+        let start = if resume {
+            Some(RunCheckpoint::read(&out.join(CHECKPOINT_FILE), &scenario)?)
+        } else {
+            None
+        };
+        run_scenario(
+            &scenario,
+            Path::new("resume-check.ron"),
+            out,
+            Progress::Silent,
+            start,
+        )
+    }
+
+    /// `metrics.csv` without its wall-time columns.
+    fn untimed_metrics(out: &Path) -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let timed = |c: &str| c == "step_seconds" || c.starts_with("t_");
+        std::iter::once(header.join(","))
+            .chain(lines.map(str::to_owned))
+            .map(|line| {
+                line.split(',')
+                    .zip(&header)
+                    .filter(|(_, h)| !timed(h))
+                    .map(|(v, _)| v.to_owned())
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The checkpoint with its wall times zeroed.
+    fn untimed_checkpoint(out: &Path) -> String {
+        let text = std::fs::read_to_string(out.join(CHECKPOINT_FILE)).unwrap();
+        let mut checkpoint: RunCheckpoint = ron::from_str(&text).unwrap();
+        checkpoint.step_seconds = 0.0;
+        for row in &mut checkpoint.rows {
+            row.step_seconds = 0.0;
+            row.timings = PhaseTimings::default();
+        }
+        ron::ser::to_string(&checkpoint).unwrap()
+    }
+
+    #[test]
+    fn a_resumed_run_writes_what_an_uninterrupted_one_writes() {
+        let (straight, resumed) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let (a, b) = (straight.path(), resumed.path());
+        run(a, 6, false).unwrap();
+        // Stopped at step 3, off the frame cadence (its last frame is not a sequence frame of
+        // the longer run), then extended to 6.
+        run(b, 3, false).unwrap();
+        assert!(b.join("frames/frame_0003.glb").exists());
+        let summary = run(b, 6, true).unwrap();
+        assert_eq!((summary.steps, summary.frames), (6, 4));
+        for file in [
+            "sequence.glb",
+            "frames/frame_0004.glb",
+            "frames/frame_0006.glb",
+        ] {
+            let read = |dir: &Path| std::fs::read(dir.join(file)).unwrap();
+            assert!(read(a) == read(b), "{file} differs");
+        }
+        assert_eq!(untimed_metrics(a), untimed_metrics(b));
+        assert_eq!(untimed_metrics(a).len(), 8);
+        assert_eq!(untimed_checkpoint(a), untimed_checkpoint(b));
+    }
+
+    #[test]
+    fn resuming_refuses_what_it_cannot_go_on_from() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path();
+        let file = out.join(CHECKPOINT_FILE);
+        let refusal = |steps: u64| match RunCheckpoint::read(&file, &scenario(steps)) {
+            Ok(_) => panic!("resumed"),
+            Err(e) => e,
+        };
+        assert!(
+            refusal(6).contains("cannot read the checkpoint"),
+            "{}",
+            refusal(6)
+        );
+        run(out, 2, false).unwrap();
+        assert!(RunCheckpoint::read(&file, &scenario(6)).is_ok());
+        assert!(refusal(2).contains("at step 2 already"), "{}", refusal(2));
+        // Other settings than the checkpoint's.
+        let mut other = scenario(6);
+        other.dt = 0.04;
+        let message = match RunCheckpoint::read(&file, &other) {
+            Ok(_) => panic!("resumed with another dt"),
+            Err(e) => e,
+        };
+        assert!(message.contains("other settings"), "{message}");
+        // A checkpoint cut short names its file and where it breaks off.
+        let text = std::fs::read_to_string(&file).unwrap();
+        std::fs::write(&file, &text[..text.len() / 2]).unwrap();
+        let message = refusal(6);
+        assert!(
+            message.starts_with(&file.display().to_string()),
+            "{message}"
+        );
+        assert!(message.contains(": 1:"), "{message}");
+        // A surface that is no longer closed.
+        let mut checkpoint: RunCheckpoint = ron::from_str(&text).unwrap();
+        checkpoint.triangles.pop();
+        checkpoint.write(&file).unwrap();
+        assert!(refusal(6).contains("surface"), "{}", refusal(6));
+    }
 }

@@ -226,7 +226,8 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
     // Kept apart from the simulation's own rows so that a run that fails still reports the
     // steps it took.
     let mut rows_so_far = Vec::new();
-    let simulation = simulate(&scenario, &path, Progress::Lines, |mesh, row, last| {
+    let simulation = simulate(&scenario, &path, Progress::Lines, None, |state| {
+        let (mesh, row, last) = (state.surface(), state.row(), state.last);
         rows_so_far.push(row.clone());
         if last {
             final_mesh = Some(mesh.clone());

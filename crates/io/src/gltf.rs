@@ -1,6 +1,8 @@
 //! Binary glTF 2.0 (`.glb`) export of surfaces: one frame, or a whole run as one animated
 //! sequence. Built on `gltf-json`; the GLB container (a 12-byte header, a JSON chunk and a
-//! binary chunk) is assembled here.
+//! binary chunk) is assembled here. A frame file can be read back into a sequence
+//! ([`GltfSequenceWriter::push_frame_glb`], its stored f32 data and extras taken as they are),
+//! so that a run resumed from its frame files writes the sequence an uninterrupted one does.
 //!
 //! Every frame becomes one mesh with one triangle primitive: f32 `POSITION` (glTF only has
 //! float positions: the f64 coordinates are rounded to the nearest f32, about seven
@@ -177,6 +179,14 @@ pub enum GltfError {
         /// Its value.
         value: f32,
     },
+    /// The bytes given to [`GltfSequenceWriter::push_frame_glb`] are not a single-frame GLB
+    /// as [`frame_glb`] writes it.
+    InvalidFrameGlb {
+        /// Index the frame would have had.
+        frame: usize,
+        /// What is wrong with the file.
+        reason: &'static str,
+    },
     /// A sequence with no frame cannot be written.
     NoFrames,
     /// The file would exceed the 4 GiB a GLB can hold, or a count exceeds `u32`.
@@ -217,6 +227,10 @@ impl fmt::Display for GltfError {
             Self::InvalidMaterial { what, value } => {
                 write!(f, "material {what} {value} is outside [0, 1]")
             }
+            Self::InvalidFrameGlb { frame, reason } => write!(
+                f,
+                "frame {frame}: not a single-frame GLB as frame_glb writes it: {reason}"
+            ),
             Self::NoFrames => write!(f, "the sequence has no frame"),
             Self::TooLarge { bytes } => {
                 write!(f, "{bytes} bytes exceed the 4 GiB limit of a GLB file")
@@ -301,6 +315,24 @@ impl GltfSequenceWriter {
     /// or not after the previous frame's (as f32), or the extras use a reserved key.
     pub fn push_frame(&mut self, mesh: &TriMesh, info: FrameInfo) -> Result<(), GltfError> {
         self.store.push(mesh, info, Layout::Sequence)
+    }
+
+    /// Appends the frame held by `glb`, a single-frame GLB that [`frame_glb`] or
+    /// [`write_frame_glb`] wrote: the sequence is then exactly the one [`push_frame`] with
+    /// that frame's mesh and [`FrameInfo`] makes, bit for bit, so that a run resumed from a
+    /// checkpoint can rebuild its sequence from the frame files on disk.
+    ///
+    /// The f32 positions, normals and indices are taken as stored (the normals are not
+    /// recomputed), the node's extras text verbatim, and the time from its `time`; the file's
+    /// material and names are ignored (the writer's own are used). Fails with
+    /// [`GltfError::InvalidFrameGlb`], leaving the sequence as it was, if the bytes are not such
+    /// a file (container, chunks, one node with one mesh of one triangle primitive, accessor
+    /// types and ranges, indices in range, finite data, extras as the writer writes them), and
+    /// like [`push_frame`] if the time is not after the previous frame's (as f32) or negative.
+    ///
+    /// [`push_frame`]: Self::push_frame
+    pub fn push_frame_glb(&mut self, glb: &[u8]) -> Result<(), GltfError> {
+        self.store.push_glb(glb)
     }
 
     /// Number of frames pushed.
@@ -458,6 +490,38 @@ impl FrameStore {
             max,
         });
         self.last_time = info.time;
+        Ok(())
+    }
+
+    /// Appends the frame of a single-frame GLB (see [`GltfSequenceWriter::push_frame_glb`]), in
+    /// a sequence.
+    fn push_glb(&mut self, glb: &[u8]) -> Result<(), GltfError> {
+        let frame = self.frames.len();
+        let read =
+            read_frame_glb(glb).map_err(|reason| GltfError::InvalidFrameGlb { frame, reason })?;
+        let time = frame_time(
+            frame,
+            read.time,
+            Layout::Sequence,
+            self.frames.last(),
+            self.last_time,
+        )?;
+        let offset = self.buffer.len();
+        self.buffer
+            .reserve(read.positions.len() + read.normals.len() + read.indices.len());
+        self.buffer.extend_from_slice(read.positions);
+        self.buffer.extend_from_slice(read.normals);
+        self.buffer.extend_from_slice(read.indices);
+        self.frames.push(FrameRecord {
+            time,
+            extras: read.extras,
+            vertex_count: read.vertex_count,
+            triangle_count: read.indices.len() / 12,
+            offset,
+            min: read.min,
+            max: read.max,
+        });
+        self.last_time = read.time;
         Ok(())
     }
 
@@ -637,6 +701,288 @@ fn frame_time(
         return Err(GltfError::NonFiniteTime { frame, time });
     }
     Ok(rounded)
+}
+
+/// A frame read from a single-frame GLB: its data as stored in the BIN chunk (little-endian
+/// f32 positions and normals, u32 indices), the bounds of its positions, its node's extras text
+/// and the time in them.
+struct FrameGlb<'a> {
+    positions: &'a [u8],
+    normals: &'a [u8],
+    indices: &'a [u8],
+    vertex_count: usize,
+    min: [f32; 3],
+    max: [f32; 3],
+    extras: String,
+    time: f64,
+}
+
+/// Reads a single-frame GLB as [`frame_glb`] writes it, or says what is wrong with it.
+fn read_frame_glb(glb: &[u8]) -> Result<FrameGlb<'_>, &'static str> {
+    let (json_chunk, bin_chunk) = glb_chunks(glb)?;
+    let root =
+        json::Root::from_slice(json_chunk).map_err(|_| "the JSON chunk is not a glTF document")?;
+    let [node] = root.nodes.as_slice() else {
+        return Err("the file does not have exactly one node (a sequence has one per frame)");
+    };
+    let [mesh] = root.meshes.as_slice() else {
+        return Err("the file does not have exactly one mesh");
+    };
+    if !root.animations.is_empty() {
+        return Err("the file has an animation (a sequence, not a frame)");
+    }
+    if node.mesh.map(|m| m.value()) != Some(0) {
+        return Err("the node does not show the mesh");
+    }
+    let transformed = node.matrix.is_some()
+        || node.rotation.is_some()
+        || node.scale.is_some()
+        || node.translation.is_some();
+    if transformed || node.children.as_ref().is_some_and(|c| !c.is_empty()) {
+        return Err("the node has a transform or children");
+    }
+    let [primitive] = mesh.primitives.as_slice() else {
+        return Err("the mesh does not have exactly one primitive");
+    };
+    if primitive.mode != Checked::Valid(json::mesh::Mode::Triangles) {
+        return Err("the primitive is not a triangle list");
+    }
+    if primitive.targets.as_ref().is_some_and(|t| !t.is_empty()) {
+        return Err("the primitive has morph targets");
+    }
+    let [buffer] = root.buffers.as_slice() else {
+        return Err("the file does not have exactly one buffer");
+    };
+    if buffer.uri.is_some() {
+        return Err("the buffer is not the BIN chunk");
+    }
+    let bin = usize::try_from(buffer.byte_length.0)
+        .ok()
+        .and_then(|length| bin_chunk.get(..length))
+        .ok_or("the buffer is longer than the BIN chunk")?;
+
+    let attribute = |semantic| primitive.attributes.get(&Checked::Valid(semantic)).copied();
+    let (Some(positions), Some(normals), 2) = (
+        attribute(json::mesh::Semantic::Positions),
+        attribute(json::mesh::Semantic::Normals),
+        primitive.attributes.len(),
+    ) else {
+        return Err("the primitive's attributes are not POSITION and NORMAL");
+    };
+    let vec3 = (
+        json::accessor::ComponentType::F32,
+        json::accessor::Type::Vec3,
+    );
+    let (positions, vertex_count) = accessor_bytes(
+        &root,
+        bin,
+        positions,
+        vec3,
+        "POSITION is not an f32 VEC3 accessor",
+    )?;
+    let (normals, normal_count) = accessor_bytes(
+        &root,
+        bin,
+        normals,
+        vec3,
+        "NORMAL is not an f32 VEC3 accessor",
+    )?;
+    if normal_count != vertex_count {
+        return Err("POSITION and NORMAL have different counts");
+    }
+    let indices = primitive.indices.ok_or("the primitive has no indices")?;
+    let (indices, index_count) = accessor_bytes(
+        &root,
+        bin,
+        indices,
+        (
+            json::accessor::ComponentType::U32,
+            json::accessor::Type::Scalar,
+        ),
+        "the indices are not a u32 SCALAR accessor",
+    )?;
+    if index_count % 3 != 0 {
+        return Err("the index count is not a multiple of 3");
+    }
+    if index_count == 0 {
+        return Err("the mesh has no triangle");
+    }
+    if u32_words(indices).any(|i| i as usize >= vertex_count) {
+        return Err("an index is out of range of the vertex count");
+    }
+    if u32_words(normals).any(|n| !f32::from_bits(n).is_finite()) {
+        return Err("a normal is not finite");
+    }
+    // As `FrameStore::push` computes them, from the f32 positions.
+    let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for (k, bits) in u32_words(positions).enumerate() {
+        let c = f32::from_bits(bits);
+        if !c.is_finite() {
+            return Err("a position is not finite");
+        }
+        let axis = k % 3;
+        min[axis] = min[axis].min(c);
+        max[axis] = max[axis].max(c);
+    }
+
+    let extras = node.extras.as_ref().ok_or("the node has no extras")?.get();
+    let time = extras_time(extras)?;
+    Ok(FrameGlb {
+        positions,
+        normals,
+        indices,
+        vertex_count,
+        min,
+        max,
+        extras: extras.to_owned(),
+        time,
+    })
+}
+
+/// The JSON and BIN chunks of a GLB container, each exactly as long as its header says, the
+/// BIN chunk ending the file.
+fn glb_chunks(glb: &[u8]) -> Result<(&[u8], &[u8]), &'static str> {
+    let word = |at: usize| -> Option<usize> {
+        let bytes = glb.get(at..at.checked_add(4)?)?;
+        let bytes: [u8; 4] = bytes.try_into().ok()?;
+        usize::try_from(u32::from_le_bytes(bytes)).ok()
+    };
+    if glb.len() < GLB_HEADER_BYTES {
+        return Err("the file is shorter than a GLB header");
+    }
+    if &glb[..4] != GLB_MAGIC {
+        return Err("the file does not start with the GLB magic glTF");
+    }
+    if word(4) != Some(GLB_VERSION as usize) {
+        return Err("the GLB container version is not 2");
+    }
+    if word(8) != Some(glb.len()) {
+        return Err("the header's length is not the file's length");
+    }
+    // One chunk at `start`: its type and its data.
+    let chunk = |start: usize, kind: &[u8; 4], name: &'static str| {
+        let data_start = start
+            .checked_add(CHUNK_HEADER_BYTES)
+            .filter(|&end| end <= glb.len())
+            .ok_or(name)?;
+        if &glb[start + 4..data_start] != kind {
+            return Err(name);
+        }
+        let length = word(start).ok_or(name)?;
+        if length % 4 != 0 {
+            return Err("a chunk's length is not a multiple of 4");
+        }
+        let data_end = data_start
+            .checked_add(length)
+            .filter(|&end| end <= glb.len())
+            .ok_or("a chunk is truncated")?;
+        Ok((&glb[data_start..data_end], data_end))
+    };
+    let (json_chunk, json_end) = chunk(
+        GLB_HEADER_BYTES,
+        CHUNK_JSON,
+        "the file does not have a JSON chunk first",
+    )?;
+    let (bin_chunk, bin_end) = chunk(
+        json_end,
+        CHUNK_BIN,
+        "the file does not have a BIN chunk second",
+    )?;
+    if bin_end != glb.len() {
+        return Err("bytes follow the BIN chunk");
+    }
+    Ok((json_chunk, bin_chunk))
+}
+
+/// The bytes of accessor `index` in `bin`, the buffer, if it holds tightly packed `kind`
+/// elements of `component`s (else `wrong_type`) and lies in its buffer view, which lies in the
+/// buffer; with its element count.
+fn accessor_bytes<'a>(
+    root: &json::Root,
+    bin: &'a [u8],
+    index: json::Index<json::Accessor>,
+    (component, kind): (json::accessor::ComponentType, json::accessor::Type),
+    wrong_type: &'static str,
+) -> Result<(&'a [u8], usize), &'static str> {
+    let accessor = root.get(index).ok_or("an accessor index is out of range")?;
+    let same_type = matches!(
+        accessor.component_type,
+        Checked::Valid(json::accessor::GenericComponentType(c)) if c == component
+    ) && accessor.type_ == Checked::Valid(kind)
+        && !accessor.normalized;
+    if !same_type {
+        return Err(wrong_type);
+    }
+    if accessor.sparse.is_some() {
+        return Err("an accessor is sparse");
+    }
+    let view = accessor
+        .buffer_view
+        .and_then(|view| root.get(view))
+        .ok_or("an accessor has no buffer view")?;
+    if view.buffer.value() != 0 {
+        return Err("a buffer view is not in the buffer");
+    }
+    let element = match kind {
+        json::accessor::Type::Vec3 => 12,
+        _ => 4,
+    };
+    if view.byte_stride.is_some_and(|stride| stride.0 != element) {
+        return Err("a buffer view is not tightly packed");
+    }
+    let range = |offset: u64, length: u64| -> Option<(usize, usize)> {
+        let start = usize::try_from(offset).ok()?;
+        let end = start.checked_add(usize::try_from(length).ok()?)?;
+        Some((start, end))
+    };
+    let view_bytes = range(view.byte_offset.map_or(0, |o| o.0), view.byte_length.0)
+        .and_then(|(start, end)| bin.get(start..end))
+        .ok_or("a buffer view reaches past the buffer")?;
+    let count = usize::try_from(accessor.count.0).map_err(|_| "an accessor is too large")?;
+    let bytes = count
+        .checked_mul(element)
+        .and_then(|length| range(accessor.byte_offset.map_or(0, |o| o.0), length as u64))
+        .and_then(|(start, end)| view_bytes.get(start..end))
+        .ok_or("an accessor reaches past its buffer view")?;
+    Ok((bytes, count))
+}
+
+/// The little-endian u32 words of `bytes` (whose length is a multiple of 4).
+fn u32_words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
+    bytes
+        .chunks_exact(4)
+        .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+}
+
+/// The time in a frame node's extras: a JSON object holding `step` (an unsigned integer),
+/// `time` and `volume` (floats, as [`FrameStore::push`] writes them), and the caller's extras.
+/// The time is read by the standard library's correctly rounded parser, so it is the f64
+/// that was written (serde_json's own parser, without its `float_roundtrip` feature, may be
+/// one unit in the last place off).
+fn extras_time(extras: &str) -> Result<f64, &'static str> {
+    let map: BTreeMap<String, Box<json::extras::RawValue>> =
+        serde_json::from_str(extras).map_err(|_| "the node's extras are not an object")?;
+    let text = |key: &str| map.get(key).map(|raw| raw.get());
+    if text("step")
+        .and_then(|step| step.parse::<u64>().ok())
+        .is_none()
+    {
+        return Err("the node's extras have no step (an unsigned integer)");
+    }
+    if text("volume").and_then(json_float).is_none() {
+        return Err("the node's extras have no volume (a float)");
+    }
+    text("time")
+        .and_then(json_float)
+        .ok_or("the node's extras have no time (a float)")
+}
+
+/// The finite f64 a JSON number's text holds, if it is written as a float (with a fraction or
+/// an exponent).
+fn json_float(text: &str) -> Option<f64> {
+    let is_number = text.starts_with(|c: char| c == '-' || c.is_ascii_digit());
+    let value: f64 = text.parse().ok()?;
+    (is_number && text.contains(['.', 'e', 'E']) && value.is_finite()).then_some(value)
 }
 
 /// The scale animation showing each node from its frame's time to the next's (see the module

@@ -4,14 +4,16 @@
 use meniscus_cvt::Dimension;
 use meniscus_mesh::quality::QualityReport;
 use meniscus_volume::VolumeReport;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::flux::FluxReport;
 use crate::remesh::RemeshReport;
 use crate::sampling::SamplingReport;
 
-/// Wall time of each phase of a step, in seconds (0 for a phase that did not run).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+/// Wall time of each phase of a step, in seconds (0 for a phase that did not run). Also
+/// deserialised: a runner's checkpoint keeps the timings of the steps taken.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PhaseTimings {
     /// Moving the vertices through the field.
     pub advect: f64,
