@@ -375,9 +375,9 @@ impl RunCheckpoint {
         let settings = |s: &Scenario| {
             let mut s = s.clone();
             s.steps = 0;
-            ron::ser::to_string(&s).unwrap_or_default()
+            ron::ser::to_string(&s).map_err(|e| at(&e))
         };
-        if settings(&checkpoint.scenario) != settings(scenario) {
+        if settings(&checkpoint.scenario)? != settings(scenario)? {
             return Err(at(&format_args!(
                 "written by a run of other settings than scenario {:?}'s now; run without \
                  --resume, or into another --out",

@@ -62,7 +62,8 @@ enum Variant {
     /// (29,460 vertices at step 142, rising by about 300 a step, against the isotropic run's
     /// 30,943 at t = 1.5); with 0.02 the sheet's tips were lost (shape error 10.6 % at t = 3).
     /// From step 0 with `s = 0.03`: cap 1 gave 19,665 vertices at t = 1.5 and a shape error
-    /// of 4.85 %, cap 1.5 gave 19,300 and 3.80 % with fewer retries; `s = 0.035` with cap 1
+    /// of 4.85 %, cap 1.5 gave 19,300 and 3.80 % with fewer retries (19,250 and 3.52 % once the
+    /// volume stage held self-intersecting vertices); `s = 0.035` with cap 1
     /// failed at step 144 (every attempt refused, the last with a non-manifold dual), so the
     /// margin is not wide.
     Anisotropic,

@@ -242,6 +242,14 @@ pub struct Acceptance {
     /// bends within a cell, and the next step's sampling cannot undo that. Costs one BVH
     /// query per triangle (see [`crate::PhaseTimings::acceptance`]).
     pub self_intersections: SelfIntersectionCheck,
+    /// When the check above finds the volume stage's surface intersecting itself, redo the
+    /// stage up to this many times, each time holding the corners of the intersecting
+    /// triangles and their neighbours where the remeshing put them (default 3; 0 refuses at
+    /// once). On a sheet thinner than an edge the stage's offsets, up to a quarter of an edge,
+    /// can push one side through the other (curl-noise from step 119, where the sheet is a
+    /// few thousandths thick), while the dual itself is clean; the other vertices take up the
+    /// held ones' volume.
+    pub volume_hold_rounds: usize,
     /// Refuse a surface with an angle below this, in degrees (default `None`: no bound); a
     /// step whose every attempt is refused fails.
     pub min_angle_deg: Option<f64>,
@@ -255,6 +263,7 @@ impl Default for Acceptance {
     fn default() -> Self {
         Self {
             self_intersections: SelfIntersectionCheck::Refuse,
+            volume_hold_rounds: 3,
             min_angle_deg: None,
             below_guard_angle: BelowGuardAngle::RetryKeepingBest,
         }

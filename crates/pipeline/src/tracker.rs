@@ -11,10 +11,8 @@ use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::{MeshError, Openness, TriMesh};
-use meniscus_topology::self_intersections;
-use meniscus_volume::{
-    VolumeConfig, VolumeError, VolumeReport, optimise_volume, optimise_volume_with_sources,
-};
+use meniscus_topology::{IntersectionReport, self_intersections};
+use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Acceptance, BelowGuardAngle, RemeshRetry, SelfIntersectionCheck};
@@ -721,6 +719,10 @@ fn run_attempt(
     let measure_seconds = started.elapsed().as_secs_f64();
 
     let started = Instant::now();
+    // The final surface's self-intersection check when the volume stage already made it,
+    // and the time of the stage's checks (acceptance time, not volume time).
+    let mut checked = None;
+    let mut check_seconds = 0.0;
     let (mesh, volume_report, target) = match inputs.volume {
         None => (remeshed.mesh, None, None),
         Some(volume_config) => {
@@ -728,30 +730,40 @@ fn run_attempt(
             if inputs.flux_target.is_some() {
                 volume_config.target_volume = inputs.flux_target;
             }
-            let (optimised, report) = match inputs.defects {
-                None => optimise_volume(
+            let optimise = |caps: &[f64]| {
+                optimise_volume_capped(
                     &remeshed.mesh,
                     inputs.advected,
                     &remeshed.seeds,
+                    inputs.defects,
+                    caps,
                     &volume_config,
-                ),
-                Some(defects) => optimise_volume_with_sources(
-                    &remeshed.mesh,
-                    inputs.advected,
-                    &remeshed.seeds,
-                    defects,
-                    &volume_config,
-                ),
+                )
+                .map_err(|error| TrackerError::Volume { step, error })
+            };
+            let mut caps = vec![f64::INFINITY; remeshed.mesh.vertex_count()];
+            let (mut optimised, mut report) = optimise(&caps)?;
+            if inputs.accept.self_intersections == SelfIntersectionCheck::Refuse {
+                for round in 0..=inputs.accept.volume_hold_rounds {
+                    let checking = Instant::now();
+                    let found = self_intersections(&optimised);
+                    check_seconds += checking.elapsed().as_secs_f64();
+                    if found.pairs.is_empty() || round == inputs.accept.volume_hold_rounds {
+                        checked = Some(found);
+                        break;
+                    }
+                    hold_intersecting(&optimised, &found, &mut caps);
+                    (optimised, report) = optimise(&caps)?;
+                }
             }
-            .map_err(|error| TrackerError::Volume { step, error })?;
             (optimised, Some(report), volume_config.target_volume)
         }
     };
-    let volume_seconds = started.elapsed().as_secs_f64();
+    let volume_seconds = started.elapsed().as_secs_f64() - check_seconds;
 
     let started = Instant::now();
-    let refusal = refusal(&mesh, inputs.accept);
-    let acceptance_seconds = started.elapsed().as_secs_f64();
+    let refusal = refusal(&mesh, inputs.accept, checked);
+    let acceptance_seconds = started.elapsed().as_secs_f64() + check_seconds;
     if let Some(failure) = refusal {
         let error = TrackerError::Refused {
             step,
@@ -774,10 +786,36 @@ fn run_attempt(
     )))
 }
 
-/// Why `accept` refuses `mesh`, if it does (self-intersections first).
-fn refusal(mesh: &TriMesh, accept: &Acceptance) -> Option<AttemptFailure> {
+/// Holds still (offset cap 0) the corners of the triangles of `mesh` that `found` names and
+/// every vertex sharing a triangle with one of them.
+fn hold_intersecting(mesh: &TriMesh, found: &IntersectionReport, caps: &mut [f64]) {
+    let mut corner = vec![false; mesh.vertex_count()];
+    let triangles = mesh.triangles();
+    for &(a, b) in &found.pairs {
+        for t in [a, b] {
+            for v in triangles[t as usize] {
+                corner[v as usize] = true;
+            }
+        }
+    }
+    for triangle in triangles {
+        if triangle.iter().any(|&v| corner[v as usize]) {
+            for &v in triangle {
+                caps[v as usize] = 0.0;
+            }
+        }
+    }
+}
+
+/// Why `accept` refuses `mesh`, if it does (self-intersections first; `checked`, the check
+/// of `mesh` when already made).
+fn refusal(
+    mesh: &TriMesh,
+    accept: &Acceptance,
+    checked: Option<IntersectionReport>,
+) -> Option<AttemptFailure> {
     if accept.self_intersections == SelfIntersectionCheck::Refuse {
-        let found = self_intersections(mesh);
+        let found = checked.unwrap_or_else(|| self_intersections(mesh));
         if !found.is_clean() {
             return Some(AttemptFailure::SelfIntersections {
                 pairs: found.pairs.len(),
@@ -961,7 +999,7 @@ mod tests {
         let pairs = self_intersections(&soup).pairs.len();
         assert!(pairs > 0);
         assert_eq!(
-            refusal(&soup, &check),
+            refusal(&soup, &check, None),
             Some(AttemptFailure::SelfIntersections {
                 pairs,
                 degenerate: 0
@@ -971,7 +1009,50 @@ mod tests {
             self_intersections: SelfIntersectionCheck::Skip,
             ..check
         };
-        assert_eq!(refusal(&soup, &skip), None);
-        assert_eq!(refusal(&a, &check), None);
+        assert_eq!(refusal(&soup, &skip, None), None);
+        assert_eq!(refusal(&a, &check, None), None);
+    }
+
+    /// Holding for intersections: the corners of every intersecting triangle and the
+    /// vertices sharing a triangle with one of them are capped at 0, no other; a clean
+    /// report holds nothing.
+    #[test]
+    fn holding_covers_the_intersecting_triangles_and_their_neighbours() {
+        let a = icosphere(DVec3::ZERO, 1.0, 8);
+        let b = icosphere(DVec3::new(1.8, 0.0, 0.0), 1.0, 8);
+        let mut positions = a.positions().to_vec();
+        let offset = positions.len() as u32;
+        positions.extend_from_slice(b.positions());
+        let mut triangles = a.triangles().to_vec();
+        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
+        let soup = TriMesh::new_unchecked(positions, triangles);
+        let found = self_intersections(&soup);
+        assert!(!found.pairs.is_empty());
+        let mut caps = vec![f64::INFINITY; soup.vertex_count()];
+        hold_intersecting(&soup, &found, &mut caps);
+        let mut corner = vec![false; soup.vertex_count()];
+        for &(s, t) in &found.pairs {
+            for v in soup.triangles()[s as usize]
+                .iter()
+                .chain(&soup.triangles()[t as usize])
+            {
+                corner[*v as usize] = true;
+            }
+        }
+        for (v, cap) in caps.iter().enumerate() {
+            let expected = soup
+                .triangles()
+                .iter()
+                .any(|t| t.contains(&(v as u32)) && t.iter().any(|&u| corner[u as usize]));
+            assert_eq!(*cap == 0.0, expected, "vertex {v}");
+            assert!(*cap == 0.0 || *cap == f64::INFINITY);
+        }
+        // Only the lens where the spheres overlap, on both spheres.
+        let held = caps.iter().filter(|c| **c == 0.0).count();
+        assert!(held > 0 && held < soup.vertex_count() / 4, "{held}");
+        assert!(caps[..offset as usize].contains(&0.0) && caps[offset as usize..].contains(&0.0));
+        let mut untouched = vec![f64::INFINITY; a.vertex_count()];
+        hold_intersecting(&a, &self_intersections(&a), &mut untouched);
+        assert!(untouched.iter().all(|c| *c == f64::INFINITY));
     }
 }

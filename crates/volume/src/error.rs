@@ -70,6 +70,13 @@ pub enum VolumeError {
         /// Index of the triangle.
         triangle: usize,
     },
+    /// The offset cap of vertex `vertex` of `S_new` is NaN or negative.
+    BadOffsetCap {
+        /// Index of the vertex.
+        vertex: usize,
+        /// Its cap.
+        value: f64,
+    },
     /// A configuration value is out of its documented range.
     BadConfig {
         /// The field.
@@ -121,6 +128,10 @@ impl fmt::Display for VolumeError {
                     "the volume source of triangle {triangle} of S_adv is not finite"
                 )
             }
+            VolumeError::BadOffsetCap { vertex, value } => write!(
+                f,
+                "the offset cap of vertex {vertex} of S_new is {value}; caps are >= 0"
+            ),
             VolumeError::BadConfig { field, expected } => {
                 write!(f, "configuration field `{field}` must be {expected}")
             }

@@ -77,6 +77,7 @@
 //! caller attaches a volume to each triangle of `S_adv` (the tracker: what the flow moved
 //! through it that advecting its corners missed), cell `i` gets the area-weighted share
 //! `σ_i` of the triangles its pieces cover, and the minimisation drives `V_i − σ_i` to zero.
+//! [`optimise_volume_capped`] also bounds each vertex's offset (0 holds a vertex still).
 //!
 //! Results are the same bits for any number of threads: per-seed sums run in a fixed order
 //! and walls are added in seed-pair order.
@@ -94,6 +95,6 @@ pub use local::{
 };
 pub use optimise::{
     GlobalVolumeReport, StopReason, VolumeConfig, VolumeFigures, VolumeReport, optimise_volume,
-    optimise_volume_with_sources,
+    optimise_volume_capped, optimise_volume_with_sources,
 };
 pub use walls::ClosingCounts;

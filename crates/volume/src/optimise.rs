@@ -208,7 +208,7 @@ pub struct VolumeReport {
     pub cells: usize,
     /// Vertices of `S_new`.
     pub vertices: usize,
-    /// Vertices held fixed (zero normal or no edge).
+    /// Vertices held fixed (zero normal, no edge, or an offset cap of 0).
     pub fixed_vertices: usize,
     /// Gauss–Newton iterations accepted.
     pub iterations: u32,
@@ -252,7 +252,7 @@ pub fn optimise_volume(
     seeds: &[DVec3],
     config: &VolumeConfig,
 ) -> Result<(TriMesh, VolumeReport), VolumeError> {
-    optimise(s_new, s_adv, seeds, None, config)
+    optimise(s_new, s_adv, seeds, None, None, config)
 }
 
 /// [`optimise_volume`] towards local volumes given by sources: `sources[T]` is a volume
@@ -270,17 +270,29 @@ pub fn optimise_volume_with_sources(
     sources: &[f64],
     config: &VolumeConfig,
 ) -> Result<(TriMesh, VolumeReport), VolumeError> {
-    if sources.len() != s_adv.triangle_count() {
-        return Err(VolumeError::LengthMismatch {
-            what: "volume sources (one per triangle of S_adv)",
-            expected: s_adv.triangle_count(),
-            found: sources.len(),
-        });
-    }
-    if let Some(triangle) = sources.iter().position(|s| !s.is_finite()) {
-        return Err(VolumeError::NonFiniteSource { triangle });
-    }
-    optimise(s_new, s_adv, seeds, Some(sources), config)
+    optimise(s_new, s_adv, seeds, Some(sources), None, config)
+}
+
+/// [`optimise_volume`], towards `sources` when given (as [`optimise_volume_with_sources`]),
+/// with a bound per vertex of `s_new` on its offset: vertex `k` moves at most
+/// `offset_caps[k]` (length units, `≥ 0`; `f64::INFINITY` for no bound beyond
+/// [`VolumeConfig::max_offset`]). A vertex capped at 0 does not move at all, not even by the
+/// global offset, and counts among the report's fixed vertices; the other caps bound the
+/// local offsets only (the global one is uniform). A caller whose result intersects itself
+/// can, for instance, hold the offending triangles' vertices where they were and let the
+/// others take up their volume.
+///
+/// Fails like [`optimise_volume_with_sources`], and when `offset_caps` does not have one
+/// entry per vertex of `s_new` or an entry is NaN or negative, naming the vertex.
+pub fn optimise_volume_capped(
+    s_new: &TriMesh,
+    s_adv: &TriMesh,
+    seeds: &[DVec3],
+    sources: Option<&[f64]>,
+    offset_caps: &[f64],
+    config: &VolumeConfig,
+) -> Result<(TriMesh, VolumeReport), VolumeError> {
+    optimise(s_new, s_adv, seeds, sources, Some(offset_caps), config)
 }
 
 fn optimise(
@@ -288,13 +300,48 @@ fn optimise(
     s_adv: &TriMesh,
     seeds: &[DVec3],
     sources: Option<&[f64]>,
+    offset_caps: Option<&[f64]>,
     config: &VolumeConfig,
 ) -> Result<(TriMesh, VolumeReport), VolumeError> {
     let start = Instant::now();
     config.validate()?;
     check_inputs(s_new, s_adv, seeds)?;
+    if let Some(sources) = sources {
+        if sources.len() != s_adv.triangle_count() {
+            return Err(VolumeError::LengthMismatch {
+                what: "volume sources (one per triangle of S_adv)",
+                expected: s_adv.triangle_count(),
+                found: sources.len(),
+            });
+        }
+        if let Some(triangle) = sources.iter().position(|s| !s.is_finite()) {
+            return Err(VolumeError::NonFiniteSource { triangle });
+        }
+    }
+    if let Some(caps) = offset_caps {
+        if caps.len() != s_new.vertex_count() {
+            return Err(VolumeError::LengthMismatch {
+                what: "offset caps (one per vertex of S_new)",
+                expected: s_new.vertex_count(),
+                found: caps.len(),
+            });
+        }
+        if let Some(vertex) = caps.iter().position(|c| c.is_nan() || *c < 0.0) {
+            return Err(VolumeError::BadOffsetCap {
+                vertex,
+                value: caps[vertex],
+            });
+        }
+    }
     let normals = s_new.vertex_normals();
-    let geometry = Geometry::of(s_new, &normals);
+    let geometry = Geometry::of(s_new, &normals, offset_caps, config.max_offset);
+    // The directions vertices move in: a fixed vertex's is zero, so that neither the local
+    // nor the global offset moves it.
+    let normals: Vec<DVec3> = normals
+        .iter()
+        .zip(&geometry.fixed)
+        .map(|(&n, &fixed)| if fixed { DVec3::ZERO } else { n })
+        .collect();
     let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv), sources)?;
     let seconds_advected = start.elapsed().as_secs_f64();
     let mu = config.smoothing;
@@ -360,7 +407,7 @@ fn optimise(
         let mut accepted = false;
         for _ in 0..=config.max_halvings {
             for k in 0..n {
-                let limit = config.max_offset * geometry.edge_length[k];
+                let limit = geometry.offset_limit[k];
                 d_try[k] = (d[k] + t * step[k]).clamp(-limit, limit);
             }
             place(&mut trial, x0, &normals, &d_try, 0.0);
@@ -450,10 +497,13 @@ struct Geometry {
     laplacian_diagonal: Vec<f64>,
     /// Vertices that do not move.
     fixed: Vec<bool>,
+    /// Largest offset of each vertex: `max_offset` times its mean edge length, or its cap
+    /// when smaller.
+    offset_limit: Vec<f64>,
 }
 
 impl Geometry {
-    fn of(mesh: &TriMesh, normals: &[DVec3]) -> Self {
+    fn of(mesh: &TriMesh, normals: &[DVec3], offset_caps: Option<&[f64]>, max_offset: f64) -> Self {
         let n = mesh.vertex_count();
         let mut area = vec![0.0; n];
         let mut keys: Vec<(u32, u32)> = Vec::with_capacity(3 * mesh.triangle_count());
@@ -499,14 +549,24 @@ impl Geometry {
                 }
             })
             .collect();
+        let cap = |k: usize| offset_caps.map_or(f64::INFINITY, |caps| caps[k]);
         let fixed = (0..n)
-            .map(|k| normals[k] == DVec3::ZERO || edge_length[k].is_nan() || edge_length[k] <= 0.0)
+            .map(|k| {
+                normals[k] == DVec3::ZERO
+                    || edge_length[k].is_nan()
+                    || edge_length[k] <= 0.0
+                    || cap(k) == 0.0
+            })
+            .collect();
+        let offset_limit = (0..n)
+            .map(|k| (max_offset * edge_length[k]).min(cap(k)))
             .collect();
         Self {
             edges,
             edge_length,
             laplacian_diagonal,
             fixed,
+            offset_limit,
         }
     }
 

@@ -9,7 +9,7 @@ use glam::DVec3;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{QualityReport, TriMesh};
 use meniscus_volume::{
-    StopReason, VolumeConfig, VolumeError, local_volumes, optimise_volume,
+    StopReason, VolumeConfig, VolumeError, local_volumes, optimise_volume, optimise_volume_capped,
     optimise_volume_with_sources,
 };
 
@@ -433,5 +433,92 @@ fn sources_set_the_local_volumes_aimed_at() {
     assert!(matches!(
         optimise_volume_with_sources(&s_new, &s_adv, &seeds, &bad, &config),
         Err(VolumeError::NonFiniteSource { triangle: 17 })
+    ));
+}
+
+/// Offset caps: infinite ones change nothing, bit for bit; a vertex capped at 0 stays where it
+/// was, even under the global offset, while the others take up the volume; a positive cap
+/// bounds the offset; bad caps are refused, naming the vertex.
+#[test]
+fn offset_caps_bound_the_vertices_they_name() {
+    let s_adv = sphere(1.0, 16);
+    let s_new = sphere(1.0, 4);
+    let seeds = s_new.positions().to_vec();
+    let n = s_new.vertex_count();
+    let config = VolumeConfig {
+        target_volume: Some(s_adv.signed_volume()),
+        ..VolumeConfig::default()
+    };
+    let plain = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
+    let uncapped = vec![f64::INFINITY; n];
+    let same = optimise_volume_capped(&s_new, &s_adv, &seeds, None, &uncapped, &config).unwrap();
+    assert_eq!(plain.0.positions(), same.0.positions());
+    assert_eq!(plain.1.after, same.1.after);
+    assert_eq!(same.1.fixed_vertices, 0);
+
+    // Hold every fifth vertex.
+    let held: Vec<bool> = (0..n).map(|k| k % 5 == 0).collect();
+    let caps: Vec<f64> = held
+        .iter()
+        .map(|&h| if h { 0.0 } else { f64::INFINITY })
+        .collect();
+    let (mesh, report) =
+        optimise_volume_capped(&s_new, &s_adv, &seeds, None, &caps, &config).unwrap();
+    assert_eq!(report.fixed_vertices, held.iter().filter(|h| **h).count());
+    let mut moved = 0;
+    for (k, (p, q)) in s_new.positions().iter().zip(mesh.positions()).enumerate() {
+        if held[k] {
+            assert_eq!(p, q, "held vertex {k} moved");
+        } else if p != q {
+            moved += 1;
+        }
+    }
+    assert_eq!(moved, n - report.fixed_vertices);
+    // The others still remove most of the local volume error (to 0.26 of it here), and the
+    // global offset still reaches its target.
+    assert!(
+        report.after.rms <= 0.3 * report.before.rms,
+        "{:?} -> {:?}",
+        report.before,
+        report.after
+    );
+    let target = s_adv.signed_volume();
+    assert!((mesh.signed_volume() - target).abs() <= 1e-12 * target);
+
+    // A small cap bounds every local offset (no global constraint here).
+    let local = VolumeConfig::default();
+    let free = optimise_volume(&s_new, &s_adv, &seeds, &local).unwrap().0;
+    let largest = |m: &TriMesh| {
+        s_new
+            .positions()
+            .iter()
+            .zip(m.positions())
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0, f64::max)
+    };
+    let cap = 0.25 * largest(&free);
+    let caps = vec![cap; n];
+    let capped = optimise_volume_capped(&s_new, &s_adv, &seeds, None, &caps, &local)
+        .unwrap()
+        .0;
+    assert!(
+        largest(&capped) <= cap * (1.0 + 1e-12),
+        "{} > {cap}",
+        largest(&capped)
+    );
+
+    for (k, value) in [(3, -1e-3), (7, f64::NAN)] {
+        let mut bad = vec![f64::INFINITY; n];
+        bad[k] = value;
+        let error =
+            optimise_volume_capped(&s_new, &s_adv, &seeds, None, &bad, &config).unwrap_err();
+        assert!(
+            matches!(error, VolumeError::BadOffsetCap { vertex, .. } if vertex == k),
+            "{error:?}"
+        );
+    }
+    assert!(matches!(
+        optimise_volume_capped(&s_new, &s_adv, &seeds, None, &caps[1..], &config),
+        Err(VolumeError::LengthMismatch { found, .. }) if found == n - 1
     ));
 }
