@@ -265,14 +265,26 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
         Err(e) => {
             write_metrics(&case_dir, &rows_so_far)?;
             write_case_plots(&case_dir, &scenario, &rows_so_far)?;
+            let steps_taken = rows_so_far.len().saturating_sub(1);
             return Ok(Outcome {
                 name: case.name,
                 scenario,
                 rows: rows_so_far,
-                checks: vec![Check {
-                    what: format!("the run completes ({e})"),
-                    passed: false,
-                }],
+                checks: vec![
+                    Check {
+                        what: format!("the run completes ({e})"),
+                        passed: false,
+                    },
+                    Check {
+                        what: format!(
+                            "every frame of the {} steps taken closed, oriented, manifold and \
+                             free of self-intersections ({} failure(s))",
+                            steps_taken,
+                            invariant_failures.len()
+                        ),
+                        passed: invariant_failures.is_empty(),
+                    },
+                ],
                 shape_error: None,
                 invariant_failures,
                 strip,
