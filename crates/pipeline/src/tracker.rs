@@ -983,18 +983,25 @@ mod tests {
         assert_eq!(fallbacks(&base, &no_retry), vec![None]);
     }
 
-    /// Two overlapping spheres as one soup intersect: refused under the check with as many
-    /// pairs as the check finds, accepted without it; one sphere is accepted.
-    #[test]
-    fn intersecting_surfaces_are_refused() {
-        let a = icosphere(DVec3::ZERO, 1.0, 4);
-        let b = icosphere(DVec3::new(0.5, 0.0, 0.0), 1.0, 4);
+    /// Two unit icospheres of frequency `frequency`, centres `distance` apart along x, as one
+    /// soup (the second's vertices after the first's).
+    fn two_spheres(distance: f64, frequency: u32) -> TriMesh {
+        let a = icosphere(DVec3::ZERO, 1.0, frequency);
+        let b = icosphere(DVec3::new(distance, 0.0, 0.0), 1.0, frequency);
         let mut positions = a.positions().to_vec();
         let offset = positions.len() as u32;
         positions.extend_from_slice(b.positions());
         let mut triangles = a.triangles().to_vec();
         triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
-        let soup = TriMesh::new_unchecked(positions, triangles);
+        TriMesh::new_unchecked(positions, triangles)
+    }
+
+    /// Two overlapping spheres as one soup intersect: refused under the check with as many
+    /// pairs as the check finds, accepted without it; one sphere is accepted.
+    #[test]
+    fn intersecting_surfaces_are_refused() {
+        let a = icosphere(DVec3::ZERO, 1.0, 4);
+        let soup = two_spheres(0.5, 4);
         let check = Acceptance::default();
         let pairs = self_intersections(&soup).pairs.len();
         assert!(pairs > 0);
@@ -1019,13 +1026,8 @@ mod tests {
     #[test]
     fn holding_covers_the_intersecting_triangles_and_their_neighbours() {
         let a = icosphere(DVec3::ZERO, 1.0, 8);
-        let b = icosphere(DVec3::new(1.8, 0.0, 0.0), 1.0, 8);
-        let mut positions = a.positions().to_vec();
-        let offset = positions.len() as u32;
-        positions.extend_from_slice(b.positions());
-        let mut triangles = a.triangles().to_vec();
-        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
-        let soup = TriMesh::new_unchecked(positions, triangles);
+        let offset = a.vertex_count();
+        let soup = two_spheres(1.8, 8);
         let found = self_intersections(&soup);
         assert!(!found.pairs.is_empty());
         let mut caps = vec![f64::INFINITY; soup.vertex_count()];
@@ -1050,7 +1052,7 @@ mod tests {
         // Only the lens where the spheres overlap, on both spheres.
         let held = caps.iter().filter(|c| **c == 0.0).count();
         assert!(held > 0 && held < soup.vertex_count() / 4, "{held}");
-        assert!(caps[..offset as usize].contains(&0.0) && caps[offset as usize..].contains(&0.0));
+        assert!(caps[..offset].contains(&0.0) && caps[offset..].contains(&0.0));
         let mut untouched = vec![f64::INFINITY; a.vertex_count()];
         hold_intersecting(&a, &self_intersections(&a), &mut untouched);
         assert!(untouched.iter().all(|c| *c == f64::INFINITY));
