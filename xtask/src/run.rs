@@ -257,9 +257,11 @@ pub struct RunSummary {
     pub min_angle_deg_over_run: f64,
     /// Smallest mean radius ratio over every step.
     pub min_mean_radius_ratio_over_run: f64,
-    /// Wall time of the whole run (stepping and writing), in seconds.
+    /// Wall time of this invocation (stepping and writing; a resumed run counts from where it
+    /// resumed), in seconds.
     pub wall_seconds: f64,
-    /// Wall time spent inside tracker steps, in seconds.
+    /// Wall time spent inside tracker steps over the whole run (the steps before a resumption
+    /// included), in seconds.
     pub step_seconds: f64,
     /// Rayon worker threads.
     pub threads: usize,
