@@ -297,7 +297,18 @@ pub fn command(args: &Args) -> Result<(), String> {
         Progress::Lines
     };
     let start = if args.flag("resume") {
-        Some(RunCheckpoint::read(&out.join(CHECKPOINT_FILE), &scenario)?)
+        let file = out.join(CHECKPOINT_FILE);
+        let resume = RunCheckpoint::read(&file, &scenario)?;
+        if progress != Progress::Silent {
+            eprintln!(
+                "{}: resuming at step {} of {} from {}",
+                scenario.name,
+                resume.tracker.checkpoint().steps_taken,
+                scenario.steps,
+                file.display()
+            );
+        }
+        Some(resume)
     } else {
         None
     };
