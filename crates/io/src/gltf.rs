@@ -327,8 +327,9 @@ impl GltfSequenceWriter {
     /// material and names are ignored (the writer's own are used). Fails with
     /// [`GltfError::InvalidFrameGlb`], leaving the sequence as it was, if the bytes are not such
     /// a file (container, chunks, one node with one mesh of one triangle primitive, accessor
-    /// types and ranges, indices in range, finite data, extras as the writer writes them), and
-    /// like [`push_frame`] if the time is not after the previous frame's (as f32) or negative.
+    /// types and ranges, indices in range, finite data, extras an object with `step`, `time`
+    /// and `volume`), and like [`push_frame`] if the time is not after the previous frame's
+    /// (as f32) or negative.
     ///
     /// [`push_frame`]: Self::push_frame
     pub fn push_frame_glb(&mut self, glb: &[u8]) -> Result<(), GltfError> {
