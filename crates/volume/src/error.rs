@@ -94,6 +94,26 @@ pub enum VolumeError {
     },
 }
 
+impl VolumeError {
+    /// `Ok` when `found` entries are the `expected` ones, else [`VolumeError::LengthMismatch`]
+    /// naming `what` the array holds.
+    pub(crate) fn check_length(
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    ) -> Result<(), VolumeError> {
+        if found == expected {
+            Ok(())
+        } else {
+            Err(VolumeError::LengthMismatch {
+                what,
+                expected,
+                found,
+            })
+        }
+    }
+}
+
 impl fmt::Display for VolumeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

@@ -146,13 +146,11 @@ pub fn local_volumes_with_jacobian(
 }
 
 pub(crate) fn check_directions(s_new: &TriMesh, directions: &[DVec3]) -> Result<(), VolumeError> {
-    if directions.len() != s_new.vertex_count() {
-        return Err(VolumeError::LengthMismatch {
-            what: "directions (one per vertex of S_new)",
-            expected: s_new.vertex_count(),
-            found: directions.len(),
-        });
-    }
+    VolumeError::check_length(
+        "directions (one per vertex of S_new)",
+        s_new.vertex_count(),
+        directions.len(),
+    )?;
     if directions.iter().any(|d| !d.is_finite()) {
         return Err(VolumeError::BadConfig {
             field: "directions",

@@ -307,25 +307,21 @@ fn optimise(
     config.validate()?;
     check_inputs(s_new, s_adv, seeds)?;
     if let Some(sources) = sources {
-        if sources.len() != s_adv.triangle_count() {
-            return Err(VolumeError::LengthMismatch {
-                what: "volume sources (one per triangle of S_adv)",
-                expected: s_adv.triangle_count(),
-                found: sources.len(),
-            });
-        }
+        VolumeError::check_length(
+            "volume sources (one per triangle of S_adv)",
+            s_adv.triangle_count(),
+            sources.len(),
+        )?;
         if let Some(triangle) = sources.iter().position(|s| !s.is_finite()) {
             return Err(VolumeError::NonFiniteSource { triangle });
         }
     }
     if let Some(caps) = offset_caps {
-        if caps.len() != s_new.vertex_count() {
-            return Err(VolumeError::LengthMismatch {
-                what: "offset caps (one per vertex of S_new)",
-                expected: s_new.vertex_count(),
-                found: caps.len(),
-            });
-        }
+        VolumeError::check_length(
+            "offset caps (one per vertex of S_new)",
+            s_new.vertex_count(),
+            caps.len(),
+        )?;
         if let Some(vertex) = caps.iter().position(|c| c.is_nan() || *c < 0.0) {
             return Err(VolumeError::BadOffsetCap {
                 vertex,
