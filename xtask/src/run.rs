@@ -107,13 +107,18 @@ pub struct MetricsRow {
     /// The anisotropy factor `s` of the kept remeshing (0 for an isotropic one, NaN when the
     /// step did not remesh): a retry of an anisotropic remeshing may weaken it.
     pub anisotropy_factor: f64,
+    /// Whether every remeshing attempt failed and the step kept the advected surface
+    /// ([`meniscus_pipeline::LastResort::KeepAdvected`]).
+    #[serde(default)]
+    pub kept_advected: bool,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
 mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds,\
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
 t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
-remeshed_mean_radius_ratio,guard_rounds,min_size_factor,retries,anisotropy_factor,t_acceptance,t_retried";
+remeshed_mean_radius_ratio,guard_rounds,min_size_factor,retries,anisotropy_factor,t_acceptance,t_retried,\
+kept_advected";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -140,6 +145,7 @@ impl MetricsRow {
             min_size_factor: f64::NAN,
             retries: 0,
             anisotropy_factor: f64::NAN,
+            kept_advected: false,
         }
     }
 
@@ -183,6 +189,7 @@ impl MetricsRow {
                 Some(Dimension::Isotropic) => 0.0,
                 Some(Dimension::Anisotropic { factor, .. }) => factor,
             },
+            kept_advected: report.kept_advected,
         }
     }
 
@@ -191,7 +198,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{}",
             self.step,
             self.time,
             self.vertices,
@@ -228,6 +235,7 @@ impl MetricsRow {
             self.anisotropy_factor,
             self.timings.acceptance,
             self.timings.retried,
+            u8::from(self.kept_advected),
         );
     }
 }

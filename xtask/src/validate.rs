@@ -585,8 +585,9 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
             .reduce(f64::min);
         let _ = writeln!(
             md,
-            "| remeshing retries: steps that retried, attempts refused, lowest anisotropy factor kept (0: isotropic) | {retried_steps}, {}, {} |",
+            "| remeshing retries: steps that retried, attempts refused, steps that kept the advected surface, lowest anisotropy factor kept (0: isotropic) | {retried_steps}, {}, {}, {} |",
             o.rows.iter().map(|r| r.retries).sum::<usize>(),
+            o.rows.iter().filter(|r| r.kept_advected).count(),
             weakened.map_or("-".to_string(), |f| format!("{f}"))
         );
         let _ = writeln!(

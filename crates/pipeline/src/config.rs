@@ -215,8 +215,27 @@ pub struct RemeshRetry {
     /// An anisotropic sampling is sparse along the bends, where an isotropic RCVT of the same
     /// seeds cannot meet the ball property (the anisotropic Enright run at step 115).
     pub isotropic_fallback: Option<Sizing>,
+    /// What a step does when every attempt failed (default [`LastResort::FailStep`]).
+    pub last_resort: LastResort,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,
+}
+
+/// What a step does when every remeshing attempt failed or was refused (and none fell only
+/// short of the quality guard's angle, which [`BelowGuardAngle::RetryKeepingBest`] keeps).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LastResort {
+    /// Fail the step with the last attempt's error; the tracker keeps the surface it had.
+    FailStep,
+    /// Keep the advected surface itself (the step before's triangles, their corners moved by
+    /// the flow), after the same volume stage (its own vertices as the seeds) and the same
+    /// acceptance checks; the step fails only if that surface is refused too, and its report
+    /// says the remeshing was skipped ([`crate::StepReport::kept_advected`]). For flows that
+    /// fold the surface finer than any remeshing can follow for a while (the curl-noise
+    /// sheets' rims): the surface stays the advected one, which is closed, oriented and
+    /// manifold by construction, and the next step remeshes again. Its triangles are only
+    /// as good as the flow leaves them.
+    KeepAdvected,
 }
 
 impl Default for RemeshRetry {
@@ -226,6 +245,7 @@ impl Default for RemeshRetry {
             jitter: 0.25,
             anisotropy_per_retry: 0.5,
             isotropic_fallback: Some(Sizing::default()),
+            last_resort: LastResort::FailStep,
             accept: Acceptance::default(),
         }
     }

@@ -19,7 +19,7 @@ pub mod sampling;
 mod tracker;
 
 pub use config::{
-    Acceptance, BelowGuardAngle, InvariantChecks, RemeshRetry, RemeshingConfig,
+    Acceptance, BelowGuardAngle, InvariantChecks, LastResort, RemeshRetry, RemeshingConfig,
     SelfIntersectionCheck, TrackerConfig, VolumeTarget,
 };
 pub use flux::{

@@ -118,6 +118,10 @@ pub struct StepReport {
     /// The CVT dimension of the kept remeshing attempt (a retry of an anisotropic one may
     /// weaken it, [`crate::config::RemeshRetry`]), when the step remeshed.
     pub dimension: Option<Dimension>,
+    /// Whether every remeshing attempt failed and the step kept the advected surface
+    /// ([`crate::config::LastResort::KeepAdvected`]; `remesh`, `quality_remeshed` and
+    /// `dimension` are then `None`, `retries` lists every attempt).
+    pub kept_advected: bool,
     /// Wall time per phase.
     pub timings: PhaseTimings,
 }

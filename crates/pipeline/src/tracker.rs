@@ -15,7 +15,7 @@ use meniscus_topology::{IntersectionReport, self_intersections};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Acceptance, BelowGuardAngle, RemeshRetry, SelfIntersectionCheck};
+use crate::config::{Acceptance, BelowGuardAngle, LastResort, RemeshRetry, SelfIntersectionCheck};
 use crate::flux::{
     FluxError, StepSurfaces, TimeRule, step_volume_change, step_volume_change_and_defects,
 };
@@ -361,6 +361,7 @@ impl FrontTracker {
         let mut sampling = None;
         let mut retries = Vec::new();
         let mut dimension = None;
+        let mut kept_advected = false;
         let (next, kept) = match &self.config.remeshing {
             None => (advected, None),
             Some(config) => {
@@ -493,7 +494,16 @@ impl FrontTracker {
                     timings.retried += started.elapsed().as_secs_f64();
                     if attempt >= config.retry.max_retries {
                         let Some(best) = best_short else {
-                            return Err(error);
+                            if config.retry.last_resort == LastResort::FailStep {
+                                return Err(error);
+                            }
+                            // The advected surface's vertices are its own seeds.
+                            let seeds = advected.positions().to_vec();
+                            let kept = finish_attempt(&inputs, None, advected.clone(), &seeds)?;
+                            let (mesh, done) = kept.map_err(|(_, error)| error)?;
+                            keep_timings(&mut timings, &done);
+                            kept_advected = true;
+                            break (mesh, done);
                         };
                         retries.remove(best.report_index);
                         timings.retried -= best.seconds;
@@ -510,8 +520,8 @@ impl FrontTracker {
             None => (volume_advected, None, None, None, None),
             Some(done) => (
                 done.volume_remeshed,
-                Some(done.quality_remeshed),
-                Some(done.remesh),
+                done.quality_remeshed,
+                done.remesh,
                 done.volume_report,
                 done.target,
             ),
@@ -554,6 +564,7 @@ impl FrontTracker {
             volume_optimisation: volume_report,
             retries,
             dimension,
+            kept_advected,
             timings,
         };
         self.surface = next;
@@ -650,9 +661,11 @@ struct AttemptInputs<'a> {
 
 /// What a kept attempt leaves for the step's report (the mesh apart).
 struct KeptAttempt {
-    remesh: RemeshReport,
+    /// `None` for the advected surface kept as the last resort.
+    remesh: Option<RemeshReport>,
     volume_remeshed: f64,
-    quality_remeshed: QualityReport,
+    /// `None` for the advected surface kept as the last resort.
+    quality_remeshed: Option<QualityReport>,
     volume_report: Option<VolumeReport>,
     target: Option<f64>,
     volume_seconds: f64,
@@ -675,10 +688,12 @@ struct ShortAttempt {
 
 /// The phase times of the kept attempt `done`, into the step's `timings`.
 fn keep_timings(timings: &mut PhaseTimings, done: &KeptAttempt) {
-    timings.prepare = done.remesh.timings.prepare;
-    timings.cvt = done.remesh.timings.cvt;
-    timings.conformation = done.remesh.timings.conformation;
-    timings.dual = done.remesh.timings.dual;
+    if let Some(remesh) = &done.remesh {
+        timings.prepare = remesh.timings.prepare;
+        timings.cvt = remesh.timings.cvt;
+        timings.conformation = remesh.timings.conformation;
+        timings.dual = remesh.timings.dual;
+    }
     timings.volume = done.volume_seconds;
     timings.measure += done.measure_seconds;
     timings.acceptance = done.acceptance_seconds;
@@ -713,9 +728,27 @@ fn run_attempt(
         }
         Err(error) => return Err(TrackerError::Remesh { step, error }),
     };
+    finish_attempt(
+        inputs,
+        Some(remeshed.report),
+        remeshed.mesh,
+        &remeshed.seeds,
+    )
+}
+
+/// The rest of an attempt once `mesh` is built from `seeds` (by the remeshing that
+/// `remesh` reports, or `None` for the advected surface itself): volume stage, acceptance
+/// checks. Errors as [`run_attempt`]'s.
+fn finish_attempt(
+    inputs: &AttemptInputs<'_>,
+    remesh: Option<RemeshReport>,
+    mesh: TriMesh,
+    seeds: &[DVec3],
+) -> Result<Result<(TriMesh, KeptAttempt), Retryable>, TrackerError> {
+    let step = inputs.step;
     let started = Instant::now();
-    let volume_remeshed = remeshed.mesh.signed_volume();
-    let quality_remeshed = QualityReport::of(&remeshed.mesh);
+    let volume_remeshed = mesh.signed_volume();
+    let quality_remeshed = remesh.is_some().then(|| QualityReport::of(&mesh));
     let measure_seconds = started.elapsed().as_secs_f64();
 
     let started = Instant::now();
@@ -724,7 +757,7 @@ fn run_attempt(
     let mut checked = None;
     let mut check_seconds = 0.0;
     let (mesh, volume_report, target) = match inputs.volume {
-        None => (remeshed.mesh, None, None),
+        None => (mesh, None, None),
         Some(volume_config) => {
             let mut volume_config = volume_config.clone();
             if inputs.flux_target.is_some() {
@@ -732,16 +765,16 @@ fn run_attempt(
             }
             let optimise = |caps: &[f64]| {
                 optimise_volume_capped(
-                    &remeshed.mesh,
+                    &mesh,
                     inputs.advected,
-                    &remeshed.seeds,
+                    seeds,
                     inputs.defects,
                     caps,
                     &volume_config,
                 )
                 .map_err(|error| TrackerError::Volume { step, error })
             };
-            let mut caps = vec![f64::INFINITY; remeshed.mesh.vertex_count()];
+            let mut caps = vec![f64::INFINITY; mesh.vertex_count()];
             let (mut optimised, mut report) = optimise(&caps)?;
             if inputs.accept.self_intersections == SelfIntersectionCheck::Refuse {
                 for round in 0..=inputs.accept.volume_hold_rounds {
@@ -774,7 +807,7 @@ fn run_attempt(
     Ok(Ok((
         mesh,
         KeptAttempt {
-            remesh: remeshed.report,
+            remesh,
             volume_remeshed,
             quality_remeshed,
             volume_report,

@@ -6,9 +6,9 @@ use meniscus_fields::{RigidRotationConfig, RigidRotationField};
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
-    AttemptFailure, BelowGuardAngle, EdgeBounds, EdgeMetric, FrontTracker, QualityGuard,
-    RemeshingConfig, SamplingError, SelfIntersectionCheck, Sizing, StepReport, TrackerConfig,
-    TrackerError, adaptive_samples,
+    AttemptFailure, BelowGuardAngle, EdgeBounds, EdgeMetric, FrontTracker, LastResort,
+    QualityGuard, RemeshingConfig, SamplingError, SelfIntersectionCheck, Sizing, StepReport,
+    TrackerConfig, TrackerError, adaptive_samples,
 };
 
 fn sphere() -> TriMesh {
@@ -203,6 +203,76 @@ fn refused_attempts_are_retried_until_one_is_accepted() {
     assert!(kept.timings.retried > 0.0);
 }
 
+/// The sphere flattened to a pancake a tenth of an edge thick: a seed's Voronoi cell
+/// reaches across it, so its first restricted diagram breaks the ball property.
+fn pancake() -> TriMesh {
+    let mut mesh = sphere();
+    let center = DVec3::splat(0.5);
+    for p in mesh.positions_mut() {
+        *p = center + (*p - center) * DVec3::new(1.0, 1.0, 0.01);
+    }
+    mesh
+}
+
+/// With [`LastResort::KeepAdvected`], a step whose every attempt fails keeps the advected
+/// surface: the pancake's own triangles, rotated by the field, after the volume stage (which
+/// brings it to the flux target), every attempt reported. Without repair rounds no
+/// remeshing of the pancake is a manifold; under [`LastResort::FailStep`] the step fails,
+/// and a smallest-angle bound above the pancake's refuses its advected surface too.
+#[test]
+fn the_last_resort_keeps_the_advected_surface() {
+    let config = |last_resort: LastResort, min_angle_deg: Option<f64>| {
+        config_with(move |r| {
+            r.retry.max_retries = 2;
+            r.remesh.conformation.max_rounds = 0;
+            r.retry.last_resort = last_resort;
+            r.retry.accept.min_angle_deg = min_angle_deg;
+        })
+    };
+    let (failed, report) = first_step(pancake(), config(LastResort::FailStep, None));
+    assert!(
+        matches!(report, Err(TrackerError::Remesh { step: 1, .. })),
+        "{report:?}"
+    );
+    assert_eq!(failed.steps_taken(), 0);
+
+    let (kept, report) = first_step(pancake(), config(LastResort::KeepAdvected, None));
+    let report = report.expect("the advected surface is kept");
+    assert!(report.kept_advected);
+    assert_eq!(report.retries.len(), 3, "{:?}", report.retries);
+    assert!(
+        report
+            .retries
+            .iter()
+            .all(|f| matches!(f, AttemptFailure::NonManifoldDual { .. })),
+        "{:?}",
+        report.retries
+    );
+    assert!(report.remesh.is_none() && report.dimension.is_none());
+    assert!(report.quality_remeshed.is_none());
+    assert_eq!(kept.surface().triangles(), pancake().triangles());
+    assert_ne!(kept.surface().positions(), pancake().positions());
+    assert!(report.volume_optimisation.is_some());
+    let target = report.volumes.target.expect("a flux target");
+    assert!(
+        (report.volume - target).abs() <= 1e-6 * target,
+        "{} {target}",
+        report.volume
+    );
+    assert!(
+        kept.surface()
+            .validate(meniscus_mesh::Openness::Closed)
+            .is_ok()
+    );
+
+    let above = meniscus_mesh::quality::smallest_angle_deg(&pancake()) + 1.0;
+    let (_, report) = first_step(pancake(), config(LastResort::KeepAdvected, Some(above)));
+    assert!(
+        matches!(report, Err(TrackerError::Refused { step: 1, .. })),
+        "{report:?}"
+    );
+}
+
 /// Below the quality guard's angle an attempt is retried, but the shortfall never fails the
 /// step. With an angle no dual reaches, every attempt falls short and the step keeps the one
 /// with the largest smallest angle (a jittered draw: the first remeshing of the ellipsoid is
@@ -298,4 +368,10 @@ fn retry_settings_are_checked_and_read_from_ron() {
         SelfIntersectionCheck::Skip
     );
     assert!(ron::from_str::<RemeshingConfig>("(retry: (retries: 1))").is_err());
+    let read: RemeshingConfig = ron::from_str("(retry: (last_resort: KeepAdvected))").expect("ron");
+    assert_eq!(read.retry.last_resort, LastResort::KeepAdvected);
+    assert_eq!(
+        RemeshingConfig::default().retry.last_resort,
+        LastResort::FailStep
+    );
 }
