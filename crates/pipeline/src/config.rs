@@ -64,6 +64,12 @@ pub struct RemeshingConfig {
     /// (up to four more such rounds when the dual has an angle below 30°). On the Enright
     /// test, 2 + 4 kept the mean radius ratio above 0.95 at every step (lowest 0.9525, 2 + 8
     /// gave 0.9532) with a quarter less CPU time; 1 + 4, 2 + 3 and 1 + 3 fell to 0.943–0.944.
+    ///
+    /// Read from RON, a `remesh: (...)` or `remesh: (cvt: (...))` that names only some fields
+    /// fills the others from [`RemeshConfig`]'s and [`meniscus_cvt::CvtConfig`]'s own
+    /// defaults, those of a remeshing from scratch (5 Lloyd and 30 L-BFGS iterations, a final
+    /// evaluation, no guard), not from these: a scenario that changes the CVT's dimension
+    /// names its iterations too.
     pub remesh: RemeshConfig,
     /// Local volume optimisation (default on, with the defaults of [`VolumeConfig`] except
     /// a smoothing weight of [`TRACKING_VOLUME_SMOOTHING`]); `None` skips it. Enright steps
