@@ -16,6 +16,7 @@ mod error;
 pub mod generators;
 pub mod measures;
 pub mod quality;
+pub mod refine;
 pub mod rng;
 mod trimesh;
 

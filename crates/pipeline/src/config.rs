@@ -234,13 +234,17 @@ pub enum LastResort {
     /// Fail the step with the last attempt's error; the tracker keeps the surface it had.
     FailStep,
     /// Keep the advected surface itself (the step before's triangles, their corners moved by
-    /// the flow), after the same volume stage (its own vertices as the seeds) and the same
-    /// acceptance checks; the step fails only if that surface is refused too, and its report
-    /// says the remeshing was skipped ([`crate::StepReport::kept_advected`]). For flows that
-    /// fold the surface finer than any remeshing can follow for a while (the curl-noise
-    /// sheets' rims): the surface stays the advected one, which is closed, oriented and
-    /// manifold by construction, and the next step remeshes again. Its triangles are only
-    /// as good as the flow leaves them.
+    /// the flow), its edges longer than the band's upper bound (`edge_bounds.max_factor`
+    /// times the reference edge) split at their midpoints
+    /// ([`meniscus_mesh::refine::split_long_edges`], which moves no point of the surface),
+    /// after the same volume stage (its own vertices as the seeds) and the same acceptance
+    /// checks; the step fails only if that surface is refused too, and its report says the
+    /// remeshing was skipped ([`crate::StepReport::kept_advected`]). For flows that fold the
+    /// surface finer than any remeshing can follow for a while (the curl-noise sheets'
+    /// rims): the surface stays the advected one, closed, oriented and manifold by
+    /// construction, refined where the flow stretched it so that the next advections keep
+    /// its resolution, and the next step remeshes again. Its triangles' shapes are only as
+    /// good as the flow leaves them.
     KeepAdvected,
 }
 

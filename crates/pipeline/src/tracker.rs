@@ -10,6 +10,7 @@ use glam::DVec3;
 use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
+use meniscus_mesh::refine::{SplitError, split_long_edges};
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_topology::{IntersectionReport, self_intersections};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
@@ -95,6 +96,14 @@ pub enum TrackerError {
         /// Why.
         error: FluxError,
     },
+    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
+    /// long edges split during step `step`.
+    Refine {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: SplitError,
+    },
     /// Remeshing failed during step `step`.
     Remesh {
         /// The step being taken.
@@ -169,6 +178,12 @@ impl fmt::Display for TrackerError {
             TrackerError::Remesh { step, error } => write!(f, "step {step}: remeshing: {error}"),
             TrackerError::Volume { step, error } => {
                 write!(f, "step {step}: volume optimisation: {error}")
+            }
+            TrackerError::Refine { step, error } => {
+                write!(
+                    f,
+                    "step {step}: splitting the advected surface's long edges: {error}"
+                )
             }
             TrackerError::Refused { step, failure } => write!(
                 f,
@@ -497,9 +512,14 @@ impl FrontTracker {
                             if config.retry.last_resort == LastResort::FailStep {
                                 return Err(error);
                             }
-                            // The advected surface's vertices are its own seeds.
-                            let seeds = advected.positions().to_vec();
-                            let kept = finish_attempt(&inputs, None, advected.clone(), &seeds)?;
+                            // The advected surface, its edges beyond the band halved (the
+                            // flow stretched them; the next step advects the midpoints), its
+                            // vertices its own seeds.
+                            let max_length = config.edge_bounds.max_factor * self.reference_edge;
+                            let (kept_mesh, _) = split_long_edges(&advected, max_length)
+                                .map_err(|error| TrackerError::Refine { step, error })?;
+                            let seeds = kept_mesh.positions().to_vec();
+                            let kept = finish_attempt(&inputs, None, kept_mesh, &seeds)?;
                             let (mesh, done) = kept.map_err(|(_, error)| error)?;
                             keep_timings(&mut timings, &done);
                             kept_advected = true;

@@ -2,7 +2,7 @@
 //! attempts, retries and either keeps a later one or fails naming the step.
 
 use glam::DVec3;
-use meniscus_fields::{RigidRotationConfig, RigidRotationField};
+use meniscus_fields::{RigidRotationConfig, RigidRotationField, StrainConfig, StrainField};
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
@@ -271,6 +271,40 @@ fn the_last_resort_keeps_the_advected_surface() {
         matches!(report, Err(TrackerError::Refused { step: 1, .. })),
         "{report:?}"
     );
+}
+
+/// The kept advected surface has its edges beyond the band split: the pancake stretched
+/// e-fold along x in one step (a strain field) comes back with every edge within
+/// `max_factor` times the reference edge, more vertices, the same volume target met.
+#[test]
+fn the_kept_advected_surface_has_its_long_edges_split() {
+    let config = config_with(|r| {
+        r.retry.max_retries = 1;
+        r.remesh.conformation.max_rounds = 0;
+        r.retry.last_resort = LastResort::KeepAdvected;
+    });
+    let max_factor = RemeshingConfig::default().edge_bounds.max_factor;
+    let field = StrainField::try_new(StrainConfig::split()).expect("field");
+    let surface = pancake();
+    let reference = surface.mean_edge_length();
+    let mut tracker = FrontTracker::new(surface.clone(), config).expect("tracker");
+    let report = tracker.step(&field, 0.0, 1.0).expect("kept");
+    assert!(report.kept_advected);
+    let kept = tracker.surface();
+    kept.validate(meniscus_mesh::Openness::Closed)
+        .expect("closed manifold");
+    let adjacency = Adjacency::try_new(kept).expect("adjacency");
+    let longest = adjacency
+        .edges()
+        .iter()
+        .map(|&[a, b]| kept.positions()[a as usize].distance(kept.positions()[b as usize]))
+        .fold(0.0, f64::max);
+    assert!(longest <= max_factor * reference, "{longest} {reference}");
+    let added = kept.vertex_count() - surface.vertex_count();
+    assert!(added > surface.vertex_count() / 2, "{added}");
+    assert_eq!(kept.triangle_count(), surface.triangle_count() + 2 * added);
+    let target = report.volumes.target.expect("a flux target");
+    assert!((report.volume - target).abs() <= 1e-6 * target);
 }
 
 /// Below the quality guard's angle an attempt is retried, but the shortfall never fails the
