@@ -223,6 +223,11 @@ pub struct RemeshRetry {
     pub isotropic_fallback: Option<Sizing>,
     /// What a step does when every attempt failed (default [`LastResort::FailStep`]).
     pub last_resort: LastResort,
+    /// Attempts after the first for a step that follows one which kept the advected surface
+    /// (default `None`: `max_retries`; at most `max_retries`). Where the remeshing fails for
+    /// good (the curl-noise sheets' rims from step 153), every kept step otherwise pays all
+    /// its attempts again, most of its time.
+    pub max_retries_after_kept: Option<usize>,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,
 }
@@ -256,6 +261,7 @@ impl Default for RemeshRetry {
             anisotropy_per_retry: 0.5,
             isotropic_fallback: Some(Sizing::default()),
             last_resort: LastResort::FailStep,
+            max_retries_after_kept: None,
             accept: Acceptance::default(),
         }
     }

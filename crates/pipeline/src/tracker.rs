@@ -212,6 +212,11 @@ pub struct Checkpoint {
     /// Steps taken so far (the next step is numbered one more, and its retries draw their
     /// jitter from that number).
     pub steps_taken: u64,
+    /// How many of the last steps in a row kept the advected surface
+    /// ([`crate::LastResort::KeepAdvected`]; 0 when the last step remeshed), for
+    /// [`crate::RemeshRetry::max_retries_after_kept`]. Absent in a file: 0.
+    #[serde(default)]
+    pub kept_in_a_row: u64,
 }
 
 /// Tracks one closed fluid surface through time. No global state: several trackers may run
@@ -223,6 +228,7 @@ pub struct FrontTracker {
     initial_volume: f64,
     reference_edge: f64,
     steps_taken: u64,
+    kept_in_a_row: u64,
 }
 
 impl FrontTracker {
@@ -239,6 +245,7 @@ impl FrontTracker {
             initial_volume,
             reference_edge,
             steps_taken: 0,
+            kept_in_a_row: 0,
         })
     }
 
@@ -273,6 +280,7 @@ impl FrontTracker {
             initial_volume: checkpoint.initial_volume,
             reference_edge: checkpoint.reference_edge,
             steps_taken: checkpoint.steps_taken,
+            kept_in_a_row: checkpoint.kept_in_a_row,
         })
     }
 
@@ -283,6 +291,7 @@ impl FrontTracker {
             initial_volume: self.initial_volume,
             reference_edge: self.reference_edge,
             steps_taken: self.steps_taken,
+            kept_in_a_row: self.kept_in_a_row,
         }
     }
 
@@ -381,6 +390,14 @@ impl FrontTracker {
             None => (advected, None),
             Some(config) => {
                 let started = Instant::now();
+                // After a step that kept the advected surface, fewer attempts when asked.
+                let retry = match config.retry.max_retries_after_kept {
+                    Some(after) if self.kept_in_a_row > 0 => RemeshRetry {
+                        max_retries: config.retry.max_retries.min(after),
+                        ..config.retry
+                    },
+                    _ => config.retry,
+                };
                 // An anisotropic remeshing's seeds are spaced in its lifted space.
                 let metric = match config.remesh.cvt.dimension {
                     Dimension::Isotropic => EdgeMetric::Euclidean,
@@ -429,10 +446,10 @@ impl FrontTracker {
                     volume: config.volume.as_ref(),
                     defects: defects.as_deref(),
                     flux_target,
-                    accept: &config.retry.accept,
+                    accept: &retry.accept,
                     step,
                 };
-                let guard_angle = match config.retry.accept.below_guard_angle {
+                let guard_angle = match retry.accept.below_guard_angle {
                     BelowGuardAngle::Keep => None,
                     BelowGuardAngle::RetryKeepingBest => {
                         config.remesh.quality_guard.map(|g| g.min_angle_deg)
@@ -443,11 +460,10 @@ impl FrontTracker {
                 let mut attempt = 0;
                 let (mesh, done) = loop {
                     let started = Instant::now();
-                    let mut attempt_config = retry_config(&remesh_config, &config.retry, attempt);
+                    let mut attempt_config = retry_config(&remesh_config, &retry, attempt);
                     let seeds = if attempt == 0 {
                         Cow::Borrowed(&samples.seeds)
-                    } else if let Some(sizing) =
-                        isotropic_fallback(&config.remesh, &config.retry, attempt)
+                    } else if let Some(sizing) = isotropic_fallback(&config.remesh, &retry, attempt)
                     {
                         let fresh = sample(sizing, EdgeMetric::Euclidean)?;
                         attempt_config.to_mut().cvt.density = if fresh.sizes.is_uniform() {
@@ -459,11 +475,7 @@ impl FrontTracker {
                     } else {
                         Cow::Owned(
                             samples
-                                .jittered(
-                                    &advected,
-                                    config.retry.jitter,
-                                    retry_stream(step, attempt),
-                                )
+                                .jittered(&advected, retry.jitter, retry_stream(step, attempt))
                                 .map_err(|error| TrackerError::Sampling { step, error })?,
                         )
                     };
@@ -507,9 +519,9 @@ impl FrontTracker {
                         }
                     };
                     timings.retried += started.elapsed().as_secs_f64();
-                    if attempt >= config.retry.max_retries {
+                    if attempt >= retry.max_retries {
                         let Some(best) = best_short else {
-                            if config.retry.last_resort == LastResort::FailStep {
+                            if retry.last_resort == LastResort::FailStep {
                                 return Err(error);
                             }
                             // The advected surface, its edges beyond the band halved (the
@@ -589,6 +601,11 @@ impl FrontTracker {
         };
         self.surface = next;
         self.steps_taken = step;
+        self.kept_in_a_row = if kept_advected {
+            self.kept_in_a_row + 1
+        } else {
+            0
+        };
         Ok(report)
     }
 

@@ -307,6 +307,48 @@ fn the_kept_advected_surface_has_its_long_edges_split() {
     assert!((report.volume - target).abs() <= 1e-6 * target);
 }
 
+/// After a step that kept the advected surface, `max_retries_after_kept` bounds the next
+/// step's attempts; the count of kept steps in a row travels in the checkpoint, so a resumed
+/// run takes the same next step, bit for bit. Unset, every step makes all its attempts.
+#[test]
+fn a_step_after_a_kept_one_makes_fewer_attempts() {
+    let config = |after: Option<usize>| {
+        config_with(move |r| {
+            r.retry.max_retries = 2;
+            r.remesh.conformation.max_rounds = 0;
+            r.retry.last_resort = LastResort::KeepAdvected;
+            r.retry.max_retries_after_kept = after;
+        })
+    };
+    let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
+    let steps = |after: Option<usize>| {
+        let mut tracker = FrontTracker::new(pancake(), config(after)).expect("tracker");
+        let first = tracker.step(&field, 0.0, 0.01).expect("step 1");
+        let checkpoint = tracker.checkpoint();
+        let second = tracker.step(&field, 0.01, 0.01).expect("step 2");
+        (tracker, first, checkpoint, second)
+    };
+    let (bounded, first, checkpoint, second) = steps(Some(0));
+    assert!(first.kept_advected && second.kept_advected);
+    assert_eq!(first.retries.len(), 3);
+    assert_eq!(second.retries.len(), 1);
+    assert_eq!(checkpoint.kept_in_a_row, 1);
+    assert_eq!(bounded.checkpoint().kept_in_a_row, 2);
+
+    let (_, _, _, unbounded) = steps(None);
+    assert_eq!(unbounded.retries.len(), 3);
+
+    // Resumed after step 1, step 2 is the same.
+    let mut before = FrontTracker::new(pancake(), config(Some(0))).expect("tracker");
+    before.step(&field, 0.0, 0.01).expect("step 1");
+    let mut resumed = FrontTracker::resume(before.surface().clone(), config(Some(0)), checkpoint)
+        .expect("resume");
+    let again = resumed.step(&field, 0.01, 0.01).expect("step 2");
+    assert_eq!(again.retries.len(), 1);
+    assert_eq!(resumed.surface().positions(), bounded.surface().positions());
+    assert_eq!(resumed.surface().triangles(), bounded.surface().triangles());
+}
+
 /// Below the quality guard's angle an attempt is retried, but the shortfall never fails the
 /// step. With an angle no dual reaches, every attempt falls short and the step keeps the one
 /// with the largest smallest angle (a jittered draw: the first remeshing of the ellipsoid is
@@ -404,6 +446,10 @@ fn retry_settings_are_checked_and_read_from_ron() {
     assert!(ron::from_str::<RemeshingConfig>("(retry: (retries: 1))").is_err());
     let read: RemeshingConfig = ron::from_str("(retry: (last_resort: KeepAdvected))").expect("ron");
     assert_eq!(read.retry.last_resort, LastResort::KeepAdvected);
+    assert_eq!(read.retry.max_retries_after_kept, None);
+    let read: RemeshingConfig =
+        ron::from_str("(retry: (max_retries_after_kept: Some(0)))").expect("ron");
+    assert_eq!(read.retry.max_retries_after_kept, Some(0));
     assert_eq!(
         RemeshingConfig::default().retry.last_resort,
         LastResort::FailStep
