@@ -51,11 +51,13 @@ impl<const D: usize> VoronoiSeeds<D> {
     /// The seeds of this set moved to `seeds` (same count, same input order), prepared:
     /// the same, bit for bit, as [`Self::new`]`(seeds, config)`, and cheaper when this set
     /// kept spare neighbours ([`RvdConfig::spare_neighbours`], same configuration) and the
-    /// seeds moved little. A seed `i` whose displacement `δ_i`, plus the largest
-    /// displacement `δ_max`, plus the `k`-th distance among its kept neighbours at the new
-    /// positions, stays below the radius `ρ_i` they covered keeps them (any other seed `j`
-    /// was at least `ρ_i` away and is now at least `ρ_i − δ_i − δ_j` away, so the `k` nearest
-    /// are among them); the others are searched again. Fails like [`Self::new`].
+    /// seeds moved little. A seed `i` whose displacement `δ_i`, plus `δ_near`, the largest
+    /// displacement of a seed now within `ρ_i` of it, plus the `k`-th distance among its kept
+    /// neighbours at the new positions, stays below the radius `ρ_i` they covered keeps them
+    /// (any other seed `j` was at least `ρ_i` away and is now at least `ρ_i − δ_i − δ_j` away,
+    /// so the `k` nearest are among them); the others are searched again. `δ_near` is read
+    /// from a grid of the largest displacement per cell, so that a few seeds that jumped
+    /// far only cost the lists around them. Fails like [`Self::new`].
     pub fn moved(&self, seeds: &[Point<D>], config: &RvdConfig) -> Result<Self, RvdError> {
         Ok(Self {
             index: self.index.moved(seeds, config)?,
@@ -251,6 +253,7 @@ impl<const D: usize> SeedIndex<D> {
             })
             .collect();
         let shift_max = shift.iter().fold(0.0f64, |a, &b| a.max(b));
+        let grid = DisplacementGrid::new(&index.points, &shift, &self.spare.radius);
         let magnitude = index
             .points
             .iter()
@@ -285,7 +288,9 @@ impl<const D: usize> SeedIndex<D> {
                     // The old list's order, after a small move: nearly sorted already.
                     insertion_sort(&mut near);
                     // ρ_i less what the seeds may have moved toward each other, less rounding.
-                    let covered = (self.spare.radius[old] - shift[i] - shift_max - slack)
+                    let nearby =
+                        grid.max_within(&index.points[i], self.spare.radius[old], shift_max);
+                    let covered = (self.spare.radius[old] - shift[i] - nearby - slack)
                         * (1.0 - CERTIFICATE_SLACK);
                     let certified =
                         near.len() >= k && f64::from_bits(near[k - 1].0).sqrt() + slack < covered;
@@ -670,6 +675,93 @@ impl<const D: usize> SeedIndex<D> {
     }
 }
 
+/// The largest displacement among the seeds whose new position lies in each cell of a
+/// uniform grid over the first three coordinates: a bound, for a ball, on how far any seed
+/// now inside it moved.
+struct DisplacementGrid {
+    lo: [f64; 3],
+    cell: f64,
+    dims: [usize; 3],
+    max_shift: Vec<f64>,
+}
+
+impl DisplacementGrid {
+    fn new<const D: usize>(points: &[Point<D>], shift: &[f64], radius: &[f64]) -> Self {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in points {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let mut sorted: Vec<f64> = radius.iter().copied().filter(|r| r.is_finite()).collect();
+        let median = if sorted.is_empty() {
+            0.0
+        } else {
+            let m = sorted.len() / 2;
+            *sorted.select_nth_unstable_by(m, f64::total_cmp).1
+        };
+        let extent = (0..3).map(|a| hi[a] - lo[a]).fold(0.0f64, f64::max);
+        // Cells of twice the median radius (a ball of that radius spans at most two per
+        // axis), no more than about 4 per seed.
+        let floor = extent / (4.0 * points.len() as f64).cbrt();
+        let cell = (2.0 * median).max(floor).max(f64::MIN_POSITIVE);
+        let dims: [usize; 3] =
+            std::array::from_fn(|a| (((hi[a] - lo[a]) / cell) as usize).saturating_add(1));
+        let mut max_shift = vec![0.0f64; dims[0] * dims[1] * dims[2]];
+        let mut grid = Self {
+            lo,
+            cell,
+            dims,
+            max_shift: Vec::new(),
+        };
+        for (p, &s) in points.iter().zip(shift) {
+            let c: [usize; 3] = std::array::from_fn(|a| grid.axis_cell(p[a], a));
+            let c = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+            max_shift[c] = max_shift[c].max(s);
+        }
+        grid.max_shift = max_shift;
+        grid
+    }
+
+    /// The cell index of coordinate `x` along axis `a`, clamped to the grid: monotone in `x`
+    /// (correctly rounded steps), so a range of coordinates maps into the range of its ends'
+    /// indices.
+    #[inline]
+    fn axis_cell(&self, x: f64, a: usize) -> usize {
+        let c = (x - self.lo[a]) / self.cell;
+        if c <= 0.0 {
+            0
+        } else {
+            (c as usize).min(self.dims[a] - 1)
+        }
+    }
+
+    /// The largest displacement of a seed now within `r` of `p` (at most `fallback`, the
+    /// largest of all, which a ball wider than a cell gets).
+    fn max_within<const D: usize>(&self, p: &Point<D>, r: f64, fallback: f64) -> f64 {
+        if r.is_nan() || r > self.cell {
+            return fallback;
+        }
+        // Widened beyond the rounding of `p ± r`: every seed within `r` of `p` along an
+        // axis has a cell index (the same correctly rounded, monotone formula) in range.
+        let reach = |a: usize| r * (1.0 + 1e-9) + 1e-12 * (p[a].abs() + self.cell);
+        let lo: [usize; 3] = std::array::from_fn(|a| self.axis_cell(p[a] - reach(a), a));
+        let hi: [usize; 3] = std::array::from_fn(|a| self.axis_cell(p[a] + reach(a), a));
+        let mut m = 0.0f64;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                let row = (z * self.dims[1] + y) * self.dims[0];
+                for x in lo[0]..=hi[0] {
+                    m = m.max(self.max_shift[row + x]);
+                }
+            }
+        }
+        m
+    }
+}
+
 /// Sorts `v` by insertion: linear in its length for a nearly sorted `v`. The keys the
 /// lists sort are distinct, so the order is the one any sort gives.
 fn insertion_sort<T: Ord + Copy>(v: &mut [T]) {
@@ -954,15 +1046,15 @@ mod tests {
             );
             assert_eq!(moved.lists, fresh.lists, "round {round}: lists");
             let n = current.len();
+            // A few far jumps force searches around them, not everywhere.
             if round == 1 {
                 assert!(moved.reused < n, "a far jump must force searches");
-            } else {
-                assert!(
-                    moved.reused > n / 2,
-                    "round {round}: reused only {}",
-                    moved.reused
-                );
             }
+            assert!(
+                moved.reused > n / 2,
+                "round {round}: reused only {}",
+                moved.reused
+            );
             index = moved;
         }
         // Without spare neighbours, moving searches every list.
