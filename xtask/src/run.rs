@@ -111,6 +111,10 @@ pub struct MetricsRow {
     /// ([`meniscus_pipeline::LastResort::KeepAdvected`]).
     #[serde(default)]
     pub kept_advected: bool,
+    /// Vertices whose motion the collision hold cut ([`meniscus_pipeline::CollisionHold`];
+    /// 0 without it).
+    #[serde(default)]
+    pub held_vertices: usize,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
@@ -118,7 +122,7 @@ mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
 t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
 remeshed_mean_radius_ratio,guard_rounds,min_size_factor,retries,anisotropy_factor,t_acceptance,t_retried,\
-kept_advected";
+kept_advected,held_vertices";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -146,6 +150,7 @@ impl MetricsRow {
             retries: 0,
             anisotropy_factor: f64::NAN,
             kept_advected: false,
+            held_vertices: 0,
         }
     }
 
@@ -190,6 +195,10 @@ impl MetricsRow {
                 Some(Dimension::Anisotropic { factor, .. }) => factor,
             },
             kept_advected: report.kept_advected,
+            held_vertices: report
+                .collision_hold
+                .as_ref()
+                .map_or(0, |h| h.held_vertices),
         }
     }
 
@@ -198,7 +207,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{},{}",
             self.step,
             self.time,
             self.vertices,
@@ -236,6 +245,7 @@ impl MetricsRow {
             self.timings.acceptance,
             self.timings.retried,
             u8::from(self.kept_advected),
+            self.held_vertices,
         );
     }
 }

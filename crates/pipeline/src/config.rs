@@ -4,6 +4,7 @@ use meniscus_fields::Integrator;
 use meniscus_volume::VolumeConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::collision::CollisionHold;
 use crate::flux::TimeRule;
 use crate::remesh::{QualityGuard, RemeshConfig};
 use crate::sampling::{EdgeBounds, Sizing};
@@ -35,6 +36,11 @@ pub struct TrackerConfig {
     /// Remeshing after each advection (default on, with the defaults of
     /// [`RemeshingConfig`]); `None` only advects.
     pub remeshing: Option<RemeshingConfig>,
+    /// Pulls an advected surface that crosses itself back towards the surface of the step's
+    /// start until it does not ([`crate::collision`]; default `None`: the advected surface
+    /// is used as it is, and a crossing one is refused by the remeshing's checks or kept
+    /// crossing).
+    pub collision_hold: Option<CollisionHold>,
 }
 
 impl Default for TrackerConfig {
@@ -42,6 +48,7 @@ impl Default for TrackerConfig {
         Self {
             integrator: Integrator::Rk4,
             remeshing: Some(RemeshingConfig::default()),
+            collision_hold: None,
         }
     }
 }

@@ -7,9 +7,11 @@
 //! and its total volume (the previous one plus the field's flux over the step, [`flux`])
 //! and returns a [`StepReport`] (counts, volumes after each stage, quality, time per phase).
 //! A remeshing that fails, or whose surface intersects itself, is retried from another draw
-//! of the sampling ([`RemeshRetry`]) before the step gives up. [`remesh`] is the remeshing alone, for a surface at rest. Only this crate knows the order of
+//! of the sampling ([`RemeshRetry`]) before the step gives up; an advected surface that crosses
+//! itself can be pulled back first ([`CollisionHold`]). [`remesh`] is the remeshing alone, for a surface at rest. Only this crate knows the order of
 //! the stages; it holds no global state, reads no files or environment and prints nothing.
 
+pub mod collision;
 pub mod config;
 pub mod flux;
 pub mod measure;
@@ -18,6 +20,7 @@ mod report;
 pub mod sampling;
 mod tracker;
 
+pub use collision::{CollisionHold, HoldReport, hold_collisions};
 pub use config::{
     Acceptance, BelowGuardAngle, InvariantChecks, LastResort, RemeshRetry, RemeshingConfig,
     SelfIntersectionCheck, TrackerConfig, VolumeTarget,

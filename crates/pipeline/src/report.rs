@@ -6,6 +6,7 @@ use meniscus_mesh::quality::QualityReport;
 use meniscus_volume::VolumeReport;
 use serde::{Deserialize, Serialize};
 
+use crate::collision::HoldReport;
 use crate::flux::FluxReport;
 use crate::remesh::RemeshReport;
 use crate::sampling::SamplingReport;
@@ -15,7 +16,7 @@ use crate::sampling::SamplingReport;
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PhaseTimings {
-    /// Moving the vertices through the field.
+    /// Moving the vertices through the field (and the collision hold, when configured).
     pub advect: f64,
     /// Adaptive sampling of the seeds.
     pub sampling: f64,
@@ -122,6 +123,9 @@ pub struct StepReport {
     /// ([`crate::config::LastResort::KeepAdvected`]; `remesh`, `quality_remeshed` and
     /// `dimension` are then `None`, `retries` lists every attempt).
     pub kept_advected: bool,
+    /// What the collision hold did to the advected surface, when configured
+    /// ([`crate::TrackerConfig::collision_hold`]).
+    pub collision_hold: Option<HoldReport>,
     /// Wall time per phase.
     pub timings: PhaseTimings,
 }

@@ -16,6 +16,7 @@ use meniscus_topology::{IntersectionReport, self_intersections};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
 use serde::{Deserialize, Serialize};
 
+use crate::collision::hold_collisions;
 use crate::config::{Acceptance, BelowGuardAngle, LastResort, RemeshRetry, SelfIntersectionCheck};
 use crate::flux::{
     FluxError, StepSurfaces, TimeRule, step_volume_change, step_volume_change_and_defects,
@@ -95,6 +96,16 @@ pub enum TrackerError {
         step: u64,
         /// Why.
         error: FluxError,
+    },
+    /// The advected surface of step `step` still crossed itself after every round of the
+    /// collision hold ([`crate::CollisionHold::max_rounds`]).
+    CollisionHold {
+        /// The step being taken.
+        step: u64,
+        /// Crossing triangle pairs left.
+        pairs: usize,
+        /// Degenerate triangles left.
+        degenerate: usize,
     },
     /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
     /// long edges split during step `step`.
@@ -179,6 +190,15 @@ impl fmt::Display for TrackerError {
             TrackerError::Volume { step, error } => {
                 write!(f, "step {step}: volume optimisation: {error}")
             }
+            TrackerError::CollisionHold {
+                step,
+                pairs,
+                degenerate,
+            } => write!(
+                f,
+                "step {step}: the advected surface still crosses itself after the collision \
+                 hold ({pairs} crossing triangle pairs, {degenerate} degenerate triangles)"
+            ),
             TrackerError::Refine { step, error } => {
                 write!(
                     f,
@@ -339,7 +359,23 @@ impl FrontTracker {
 
         let started = Instant::now();
         let positions = self.advected_positions(field, t, dt, step)?;
-        let advected = TriMesh::new_unchecked(positions, self.surface.triangles().to_vec());
+        let (advected, collision_hold) = match &self.config.collision_hold {
+            None => (
+                TriMesh::new_unchecked(positions, self.surface.triangles().to_vec()),
+                None,
+            ),
+            Some(hold) => {
+                let (mesh, report) =
+                    hold_collisions(&self.surface, positions, hold).map_err(|found| {
+                        TrackerError::CollisionHold {
+                            step,
+                            pairs: found.pairs.len(),
+                            degenerate: found.degenerate.len(),
+                        }
+                    })?;
+                (mesh, Some(report))
+            }
+        };
         timings.advect = started.elapsed().as_secs_f64();
         let volume_advected = advected.signed_volume();
 
@@ -597,6 +633,7 @@ impl FrontTracker {
             retries,
             dimension,
             kept_advected,
+            collision_hold,
             timings,
         };
         self.surface = next;

@@ -2,15 +2,19 @@
 //! names.
 
 use glam::DVec3;
-use meniscus_fields::{FieldScale, RigidRotationConfig, RigidRotationField, VelocityField};
+use meniscus_fields::{
+    FieldScale, Integrator, RigidRotationConfig, RigidRotationField, UniformTranslationConfig,
+    UniformTranslationField, VelocityField,
+};
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::measures::SurfaceMeasures;
 use meniscus_mesh::quality::QualityReport;
 use meniscus_mesh::{Openness, TriMesh};
 use meniscus_pipeline::{
-    Checkpoint, EdgeBounds, EdgeMetric, FrontTracker, QualityGuard, RemeshConfig, SamplingError,
-    Sizing, TrackerConfig, TrackerError, adaptive_samples, remesh,
+    Checkpoint, CollisionHold, EdgeBounds, EdgeMetric, FrontTracker, QualityGuard, RemeshConfig,
+    SamplingError, Sizing, TrackerConfig, TrackerError, adaptive_samples, remesh,
 };
+use meniscus_topology::self_intersections;
 
 fn sphere() -> TriMesh {
     icosphere(DVec3::splat(0.5), 0.2, 8)
@@ -265,4 +269,94 @@ fn a_resumed_run_continues_bit_for_bit() {
             expected: "finite and > 0"
         })
     );
+}
+
+/// A field that pushes the sphere's +x cap (x > 0.55) by −0.6 along x: one forward Euler step
+/// of length 1 drives the cap through the far side of the sphere.
+struct PokeThrough;
+
+impl VelocityField for PokeThrough {
+    fn velocity(&self, x: DVec3, _t: f64) -> DVec3 {
+        if x.x > 0.55 {
+            DVec3::new(-0.6, 0.0, 0.0)
+        } else {
+            DVec3::ZERO
+        }
+    }
+    fn scale(&self) -> FieldScale {
+        FieldScale::try_new(1.0, 1.0).expect("scale")
+    }
+}
+
+/// Advection only, forward Euler, with or without the collision hold.
+fn advecting(collision_hold: Option<CollisionHold>) -> TrackerConfig {
+    TrackerConfig {
+        integrator: Integrator::ForwardEuler,
+        remeshing: None,
+        collision_hold,
+    }
+}
+
+/// The cap driven through the sphere crosses it without the hold; with it the step's surface
+/// is free of self-intersections, only vertices of the cap held back, the others where the
+/// flow took them; with too few rounds the step fails naming itself and leaves the surface.
+#[test]
+fn the_collision_hold_pulls_a_crossing_surface_back() {
+    let start = sphere();
+    let mut free = FrontTracker::new(start.clone(), advecting(None)).expect("tracker");
+    let report = free.step(&PokeThrough, 0.0, 1.0).expect("step");
+    assert!(report.collision_hold.is_none());
+    assert!(!self_intersections(free.surface()).is_clean());
+
+    let mut held = FrontTracker::new(start.clone(), advecting(Some(CollisionHold::default())))
+        .expect("tracker");
+    let report = held.step(&PokeThrough, 0.0, 1.0).expect("step");
+    let hold = report.collision_hold.expect("hold report");
+    assert!(self_intersections(held.surface()).is_clean());
+    assert!(hold.initial_pairs > 0 && hold.held_vertices > 0 && hold.rounds > 1);
+    for (v, (&p, &q)) in held
+        .surface()
+        .positions()
+        .iter()
+        .zip(free.surface().positions())
+        .enumerate()
+    {
+        let origin = start.positions()[v];
+        if p != q {
+            // Held: on the segment from its start towards where the flow took it.
+            assert!(origin.x > 0.55, "vertex {v} outside the cap was held");
+            assert!(
+                p.x >= q.x && p.x <= origin.x,
+                "vertex {v} held off its path"
+            );
+        }
+    }
+
+    // A surface moved rigidly comes through as the flow moved it, after one check.
+    let shift = UniformTranslationField::try_new(UniformTranslationConfig {
+        velocity: DVec3::new(0.1, 0.0, 0.0),
+    })
+    .expect("field");
+    let mut moved = FrontTracker::new(start.clone(), advecting(Some(CollisionHold::default())))
+        .expect("tracker");
+    let report = moved.step(&shift, 0.0, 1.0).expect("step");
+    assert_eq!(report.collision_hold.map(|h| h.rounds), Some(1));
+    let mut plain = FrontTracker::new(start.clone(), advecting(None)).expect("tracker");
+    plain.step(&shift, 0.0, 1.0).expect("step");
+    assert_eq!(moved.surface().positions(), plain.surface().positions());
+
+    let mut short = FrontTracker::new(
+        start.clone(),
+        advecting(Some(CollisionHold {
+            halvings: 1,
+            max_rounds: 1,
+        })),
+    )
+    .expect("tracker");
+    match short.step(&PokeThrough, 0.0, 1.0) {
+        Err(TrackerError::CollisionHold { step: 1, pairs, .. }) => assert!(pairs > 0),
+        other => panic!("expected a collision hold failure, got {other:?}"),
+    }
+    assert_eq!(short.surface().positions(), start.positions());
+    assert_eq!(short.steps_taken(), 0);
 }

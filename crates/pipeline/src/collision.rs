@@ -1,0 +1,222 @@
+//! Collision hold: an advected surface that crosses itself is pulled back, vertex by vertex,
+//! towards the surface it came from until it no longer does.
+//!
+//! The flow moves the vertices exactly enough, but the straight edges between them do not
+//! follow it: where a fold is thinner than the edges' sag, the two sides of the advected
+//! surface cross although the fluid's never do. El Topo prevents this with continuous
+//! collision detection and impulses; meniscus does less. The corners of every crossing
+//! triangle, and every vertex sharing a triangle with one of them, have their motion of the
+//! step halved, round after round (and after [`CollisionHold::halvings`] rounds, cancelled),
+//! until the surface is free of self-intersections. The surface at the start of the step is
+//! free of them (the tracker refuses any other), so holding every vertex still would end it:
+//! the rounds only decide how little motion is given up. A held vertex lags behind the flow,
+//! which costs accuracy where it is held; the step's report counts them.
+
+use glam::DVec3;
+use meniscus_mesh::TriMesh;
+use meniscus_topology::{IntersectionReport, self_intersections};
+use serde::{Deserialize, Serialize};
+
+/// How [`hold_collisions`] pulls a self-intersecting advected surface back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CollisionHold {
+    /// Rounds in which the motion of the vertices around the crossings is halved before
+    /// later rounds cancel it (default 3).
+    pub halvings: usize,
+    /// Rounds in all (checks of the pulled-back surface); a surface still crossing itself
+    /// after them fails the step (default 24).
+    pub max_rounds: usize,
+}
+
+impl Default for CollisionHold {
+    fn default() -> Self {
+        Self {
+            halvings: 3,
+            max_rounds: 24,
+        }
+    }
+}
+
+/// What [`hold_collisions`] did.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct HoldReport {
+    /// Crossing triangle pairs of the advected surface before any hold.
+    pub initial_pairs: usize,
+    /// Vertices whose motion was cut (halved or cancelled).
+    pub held_vertices: usize,
+    /// Of them, those held at their start position.
+    pub stopped_vertices: usize,
+    /// Self-intersection checks made (1 when the advected surface was clean).
+    pub rounds: usize,
+}
+
+/// The advected surface `end` (the vertices of `start` moved, same triangles) pulled back
+/// towards `start` until it is free of self-intersections, with what was done; `Err` with
+/// the last check when [`CollisionHold::max_rounds`] checks were not enough. A clean `end`
+/// comes back unchanged (the same bits).
+pub fn hold_collisions(
+    start: &TriMesh,
+    end: Vec<DVec3>,
+    config: &CollisionHold,
+) -> Result<(TriMesh, HoldReport), IntersectionReport> {
+    let triangles = start.triangles().to_vec();
+    let from = start.positions();
+    let mut fraction = vec![1.0f64; end.len()];
+    let mut mesh = TriMesh::new_unchecked(end.clone(), triangles);
+    let mut report = HoldReport::default();
+    let mut touched = vec![false; end.len()];
+    loop {
+        let found = self_intersections(&mesh);
+        report.rounds += 1;
+        if report.rounds == 1 {
+            report.initial_pairs = found.pairs.len();
+        }
+        if found.is_clean() {
+            report.held_vertices = touched.iter().filter(|&&t| t).count();
+            report.stopped_vertices = fraction.iter().filter(|&&f| f == 0.0).count();
+            return Ok((mesh, report));
+        }
+        if report.rounds >= config.max_rounds {
+            return Err(found);
+        }
+        let cut = if report.rounds <= config.halvings {
+            0.5
+        } else {
+            0.0
+        };
+        let involved = around_crossings(&mesh, &found);
+        let positions = mesh.positions_mut();
+        for (v, &hit) in involved.iter().enumerate() {
+            if hit {
+                touched[v] = true;
+                fraction[v] *= cut;
+                positions[v] = from[v] + fraction[v] * (end[v] - from[v]);
+            }
+        }
+    }
+}
+
+/// Per vertex: a corner of a crossing or degenerate triangle, or sharing a triangle with one.
+fn around_crossings(mesh: &TriMesh, found: &IntersectionReport) -> Vec<bool> {
+    let triangles = mesh.triangles();
+    let mut corner = vec![false; mesh.vertex_count()];
+    let crossing = found
+        .pairs
+        .iter()
+        .flat_map(|&(a, b)| [a, b])
+        .chain(found.degenerate.iter().copied());
+    for t in crossing {
+        for v in triangles[t as usize] {
+            corner[v as usize] = true;
+        }
+    }
+    let mut involved = corner.clone();
+    for triangle in triangles {
+        if triangle.iter().any(|&v| corner[v as usize]) {
+            for &v in triangle {
+                involved[v as usize] = true;
+            }
+        }
+    }
+    involved
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use meniscus_mesh::generators::icosphere;
+
+    /// Two unit spheres side by side, the second pushed into the first: the pulled-back
+    /// surface is clean, only vertices near the contact moved less, and a clean surface comes
+    /// back untouched.
+    #[test]
+    fn crossing_spheres_are_pulled_apart_near_the_contact() {
+        let a = icosphere(DVec3::ZERO, 1.0, 6);
+        let b = icosphere(DVec3::new(2.2, 0.0, 0.0), 1.0, 6);
+        let offset = a.vertex_count() as u32;
+        let mut positions = a.positions().to_vec();
+        positions.extend_from_slice(b.positions());
+        let mut triangles = a.triangles().to_vec();
+        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
+        let start = TriMesh::try_new(positions, triangles).unwrap();
+        assert!(self_intersections(&start).is_clean());
+        // The second sphere moves 0.4 towards the first: they overlap by 0.2.
+        let end: Vec<DVec3> = start
+            .positions()
+            .iter()
+            .enumerate()
+            .map(|(v, &p)| {
+                if v >= offset as usize {
+                    p - DVec3::new(0.4, 0.0, 0.0)
+                } else {
+                    p
+                }
+            })
+            .collect();
+        let (held, report) =
+            hold_collisions(&start, end.clone(), &CollisionHold::default()).unwrap();
+        assert!(self_intersections(&held).is_clean());
+        assert!(report.initial_pairs > 0 && report.held_vertices > 0);
+        assert!(report.rounds > 1);
+        // Away from the contact (x < 1 on the second sphere's far side) nothing was held.
+        for (v, (&p, &q)) in held.positions().iter().zip(&end).enumerate() {
+            if p != q {
+                assert!(
+                    v >= offset as usize || p.x > 0.5,
+                    "vertex {v} held far away"
+                );
+            }
+            if q.x > 2.0 {
+                assert_eq!(p, q, "vertex {v} on the far side was held");
+            }
+        }
+        // A clean advected surface is returned as it was.
+        let (same, report) = hold_collisions(
+            &start,
+            start.positions().to_vec(),
+            &CollisionHold::default(),
+        )
+        .unwrap();
+        assert_eq!(same.positions(), start.positions());
+        assert_eq!(
+            report,
+            HoldReport {
+                rounds: 1,
+                ..HoldReport::default()
+            }
+        );
+    }
+
+    /// With one round only, a crossing surface is an error carrying the crossings.
+    #[test]
+    fn too_few_rounds_fail_with_the_crossings() {
+        let a = icosphere(DVec3::ZERO, 1.0, 4);
+        let b = icosphere(DVec3::new(1.5, 0.0, 0.0), 1.0, 4);
+        let offset = a.vertex_count() as u32;
+        let mut positions = a.positions().to_vec();
+        positions.extend(b.positions().iter().map(|&p| p + DVec3::new(1.0, 0.0, 0.0)));
+        let mut triangles = a.triangles().to_vec();
+        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
+        let start = TriMesh::try_new(positions, triangles).unwrap();
+        let end: Vec<DVec3> = start
+            .positions()
+            .iter()
+            .enumerate()
+            .map(|(v, &p)| {
+                if v >= offset as usize {
+                    p - DVec3::new(1.0, 0.0, 0.0)
+                } else {
+                    p
+                }
+            })
+            .collect();
+        let config = CollisionHold {
+            halvings: 3,
+            max_rounds: 1,
+        };
+        let found = hold_collisions(&start, end, &config).unwrap_err();
+        assert!(!found.pairs.is_empty());
+    }
+}
