@@ -1016,8 +1016,18 @@ mod tests {
     /// moves certify most lists, a few far jumps force searches.
     #[test]
     fn moved_lists_are_the_fresh_lists() {
+        // Near the origin, and far from it (where the displacement grid's cell indices and
+        // the certificate's slack meet coordinates 10⁴ times the spacing's scale).
+        for offset in [0.0, 1e4] {
+            check_moved(offset);
+        }
+    }
+
+    fn check_moved(offset: f64) {
         let mut rng = SplitMix64::new(11);
-        let seeds: Vec<Point<3>> = (0..4000).map(|_| rng.unit_vector().to_array()).collect();
+        let seeds: Vec<Point<3>> = (0..4000)
+            .map(|_| rng.unit_vector().to_array().map(|c| c + offset))
+            .collect();
         let config = RvdConfig {
             spare_neighbours: 12,
             ..RvdConfig::default()
