@@ -250,7 +250,10 @@ pub enum LastResort {
     /// times the reference edge) split at their midpoints
     /// ([`meniscus_mesh::refine::split_long_edges`], which moves no point of the surface),
     /// after the same volume stage (its own vertices as the seeds) and the same acceptance
-    /// checks; the step fails only if that surface is refused too, and its report says the
+    /// checks. When the stage's offsets make it cross itself even with the crossing
+    /// vertices held, it is kept without the stage (its report then has no
+    /// `volume_optimisation`); the step fails only if that surface is refused too (it is
+    /// not when the collision hold ran: splitting moves no point), and its report says the
     /// remeshing was skipped ([`crate::StepReport::kept_advected`]). For flows that fold the
     /// surface finer than any remeshing can follow for a while (the curl-noise sheets'
     /// rims): the surface stays the advected one, closed, oriented and manifold by

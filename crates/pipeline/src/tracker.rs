@@ -567,7 +567,21 @@ impl FrontTracker {
                             let (kept_mesh, _) = split_long_edges(&advected, max_length)
                                 .map_err(|error| TrackerError::Refine { step, error })?;
                             let seeds = kept_mesh.positions().to_vec();
-                            let kept = finish_attempt(&inputs, None, kept_mesh, &seeds)?;
+                            let kept =
+                                match finish_attempt(&inputs, None, kept_mesh.clone(), &seeds)? {
+                                    Ok(kept) => Ok(kept),
+                                    // The volume stage's offsets crossed a sheet even with the
+                                    // crossing vertices held: the surface as the flow left it,
+                                    // without the stage.
+                                    Err(_) if inputs.volume.is_some() => {
+                                        let bare = AttemptInputs {
+                                            volume: None,
+                                            ..inputs
+                                        };
+                                        finish_attempt(&bare, None, kept_mesh, &seeds)?
+                                    }
+                                    Err(refused) => Err(refused),
+                                };
                             let (mesh, done) = kept.map_err(|(_, error)| error)?;
                             keep_timings(&mut timings, &done);
                             kept_advected = true;

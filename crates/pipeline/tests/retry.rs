@@ -8,7 +8,7 @@ use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
     AttemptFailure, BelowGuardAngle, EdgeBounds, EdgeMetric, FrontTracker, LastResort,
     QualityGuard, RemeshingConfig, SamplingError, SelfIntersectionCheck, Sizing, StepReport,
-    TrackerConfig, TrackerError, adaptive_samples,
+    TrackerConfig, TrackerError, VolumeTarget, adaptive_samples,
 };
 
 fn sphere() -> TriMesh {
@@ -454,4 +454,27 @@ fn retry_settings_are_checked_and_read_from_ron() {
         RemeshingConfig::default().retry.last_resort,
         LastResort::FailStep
     );
+}
+
+/// A kept advected surface whose volume stage would cross it (the pancake asked for a fifth
+/// of its volume: its two sides pushed through each other, held or not) is kept without the
+/// stage: as the flow left it, free of self-intersections.
+#[test]
+fn a_kept_surface_the_volume_stage_would_cross_is_kept_without_it() {
+    let volume = pancake().signed_volume();
+    let config = config_with(|r| {
+        r.retry.max_retries = 0;
+        r.remesh.conformation.max_rounds = 0;
+        r.retry.last_resort = LastResort::KeepAdvected;
+        r.volume_target = VolumeTarget::Advected;
+        if let Some(v) = r.volume.as_mut() {
+            v.target_volume = Some(0.2 * volume);
+        }
+    });
+    let (kept, report) = first_step(pancake(), config);
+    let report = report.expect("the advected surface is kept");
+    assert!(report.kept_advected);
+    assert!(report.volume_optimisation.is_none());
+    assert!(meniscus_topology::self_intersections(kept.surface()).is_clean());
+    assert_eq!(report.volume, report.volumes.advected);
 }
