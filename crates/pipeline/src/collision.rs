@@ -128,45 +128,47 @@ mod tests {
     use super::*;
     use meniscus_mesh::generators::icosphere;
 
-    /// Two unit spheres side by side, the second pushed into the first: the pulled-back
-    /// surface is clean, only vertices near the contact moved less, and a clean surface comes
-    /// back untouched.
-    #[test]
-    fn crossing_spheres_are_pulled_apart_near_the_contact() {
-        let a = icosphere(DVec3::ZERO, 1.0, 6);
-        let b = icosphere(DVec3::new(2.2, 0.0, 0.0), 1.0, 6);
-        let offset = a.vertex_count() as u32;
+    /// Two unit spheres `gap` apart along x (frequency `frequency`), and the positions with
+    /// the second pushed `push` towards the first; the second's first vertex index.
+    fn pushed_together(frequency: u32, gap: f64, push: f64) -> (TriMesh, Vec<DVec3>, usize) {
+        let a = icosphere(DVec3::ZERO, 1.0, frequency);
+        let b = icosphere(DVec3::new(2.0 + gap, 0.0, 0.0), 1.0, frequency);
+        let offset = a.vertex_count();
         let mut positions = a.positions().to_vec();
         positions.extend_from_slice(b.positions());
         let mut triangles = a.triangles().to_vec();
-        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
+        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset as u32)));
         let start = TriMesh::try_new(positions, triangles).unwrap();
         assert!(self_intersections(&start).is_clean());
-        // The second sphere moves 0.4 towards the first: they overlap by 0.2.
-        let end: Vec<DVec3> = start
+        let end = start
             .positions()
             .iter()
             .enumerate()
             .map(|(v, &p)| {
-                if v >= offset as usize {
-                    p - DVec3::new(0.4, 0.0, 0.0)
+                if v >= offset {
+                    p - DVec3::new(push, 0.0, 0.0)
                 } else {
                     p
                 }
             })
             .collect();
+        (start, end, offset)
+    }
+
+    /// The second sphere pushed 0.2 into the first: the pulled-back surface is clean, only
+    /// vertices near the contact moved less, and a clean surface comes back untouched.
+    #[test]
+    fn crossing_spheres_are_pulled_apart_near_the_contact() {
+        let (start, end, offset) = pushed_together(6, 0.2, 0.4);
         let (held, report) =
             hold_collisions(&start, end.clone(), &CollisionHold::default()).unwrap();
         assert!(self_intersections(&held).is_clean());
         assert!(report.initial_pairs > 0 && report.held_vertices > 0);
         assert!(report.rounds > 1);
-        // Away from the contact (x < 1 on the second sphere's far side) nothing was held.
+        // Only the moving sphere's side facing the first was held.
         for (v, (&p, &q)) in held.positions().iter().zip(&end).enumerate() {
             if p != q {
-                assert!(
-                    v >= offset as usize || p.x > 0.5,
-                    "vertex {v} held far away"
-                );
+                assert!(v >= offset && p.x > 0.5, "vertex {v} held far away");
             }
             if q.x > 2.0 {
                 assert_eq!(p, q, "vertex {v} on the far side was held");
@@ -192,26 +194,7 @@ mod tests {
     /// With one round only, a crossing surface is an error carrying the crossings.
     #[test]
     fn too_few_rounds_fail_with_the_crossings() {
-        let a = icosphere(DVec3::ZERO, 1.0, 4);
-        let b = icosphere(DVec3::new(1.5, 0.0, 0.0), 1.0, 4);
-        let offset = a.vertex_count() as u32;
-        let mut positions = a.positions().to_vec();
-        positions.extend(b.positions().iter().map(|&p| p + DVec3::new(1.0, 0.0, 0.0)));
-        let mut triangles = a.triangles().to_vec();
-        triangles.extend(b.triangles().iter().map(|t| t.map(|v| v + offset)));
-        let start = TriMesh::try_new(positions, triangles).unwrap();
-        let end: Vec<DVec3> = start
-            .positions()
-            .iter()
-            .enumerate()
-            .map(|(v, &p)| {
-                if v >= offset as usize {
-                    p - DVec3::new(1.0, 0.0, 0.0)
-                } else {
-                    p
-                }
-            })
-            .collect();
+        let (start, end, _) = pushed_together(4, 0.5, 1.0);
         let config = CollisionHold {
             halvings: 3,
             max_rounds: 1,

@@ -687,14 +687,7 @@ struct DisplacementGrid {
 
 impl DisplacementGrid {
     fn new<const D: usize>(points: &[Point<D>], shift: &[f64], radius: &[f64]) -> Self {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for p in points {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
+        let (lo, hi) = spatial_box(points);
         let mut sorted: Vec<f64> = radius.iter().copied().filter(|r| r.is_finite()).collect();
         let median = if sorted.is_empty() {
             0.0
@@ -776,18 +769,24 @@ fn insertion_sort<T: Ord + Copy>(v: &mut [T]) {
     }
 }
 
-/// Input indices sorted by the Morton code of the first three coordinates (quantised to 21
-/// bits per axis in the bounding box), ties by index: an LSD radix sort, stable.
-#[inline(never)]
-fn morton_order<const D: usize>(seeds: &[Point<D>]) -> Vec<u32> {
+/// The bounding box of the points' first three coordinates (empty: infinities).
+fn spatial_box<const D: usize>(points: &[Point<D>]) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    for p in seeds {
+    for p in points {
         for a in 0..3 {
             lo[a] = lo[a].min(p[a]);
             hi[a] = hi[a].max(p[a]);
         }
     }
+    (lo, hi)
+}
+
+/// Input indices sorted by the Morton code of the first three coordinates (quantised to 21
+/// bits per axis in the bounding box), ties by index: an LSD radix sort, stable.
+#[inline(never)]
+fn morton_order<const D: usize>(seeds: &[Point<D>]) -> Vec<u32> {
+    let (lo, hi) = spatial_box(seeds);
     let scale: [f64; 3] = std::array::from_fn(|a| {
         let w = hi[a] - lo[a];
         if w > 0.0 {
