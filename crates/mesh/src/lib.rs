@@ -5,14 +5,17 @@
 //! surface and names the first offending element otherwise ([`MeshError`]). The submodules
 //! hold the connectivity ([`adjacency`]: edges, triangle neighbours, vertex one-rings), the
 //! global measures ([`measures`]: components, Euler characteristic, genus, volume, area), the
-//! quality metrics every report uses ([`quality`]), the shape generators of tests and fixtures
-//! ([`generators`]) and a deterministic random generator ([`rng`]).
+//! quality metrics every report uses ([`quality`]), two mutating filters for advected surfaces
+//! ([`refine`]: long edges split; [`flip`]: edges flipped for larger angles), the shape
+//! generators of tests and fixtures ([`generators`]) and a deterministic random generator
+//! ([`rng`]).
 //!
 //! This crate knows nothing of files, velocity fields or Voronoi diagrams.
 
 pub mod adjacency;
 mod closest;
 mod error;
+pub mod flip;
 pub mod generators;
 pub mod measures;
 pub mod quality;

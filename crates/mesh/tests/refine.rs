@@ -1,32 +1,12 @@
 //! Edge splitting: the surface stays the same point set, closed and manifold, with its genus,
 //! and every edge ends at most as long as the bound.
 
+mod common;
+
+use common::{sheared_torus, stretched_sphere};
 use glam::DVec3;
-use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_mesh::refine::{SplitError, split_long_edges};
 use meniscus_mesh::{Adjacency, Openness, SurfaceMeasures, TriMesh, closest_on_triangle};
-
-/// An icosphere stretched five-fold along x: its edges range over a factor of about five.
-fn stretched_sphere() -> TriMesh {
-    let mut mesh = icosphere(DVec3::ZERO, 1.0, 6);
-    for p in mesh.positions_mut() {
-        p.x *= 5.0;
-    }
-    mesh
-}
-
-/// A torus sheared along z: edges of several lengths and genus one.
-fn sheared_torus() -> TriMesh {
-    let mut mesh = torus(&TorusParams {
-        target_edge: 0.2,
-        ..TorusParams::default()
-    })
-    .expect("torus");
-    for p in mesh.positions_mut() {
-        p.z += 2.0 * p.x;
-    }
-    mesh
-}
 
 fn longest_edge(mesh: &TriMesh) -> f64 {
     let adjacency = Adjacency::try_new(mesh).expect("adjacency");

@@ -5,6 +5,7 @@
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
+use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 
 /// Positions and triangles, before any check.
 pub type Soup = (Vec<DVec3>, Vec<[u32; 3]>);
@@ -67,4 +68,26 @@ pub fn joined_by_tube(mesh: &TriMesh, first: usize, second: usize) -> TriMesh {
         triangles.push([a0, b0, b1]);
     }
     TriMesh::new_unchecked(mesh.positions().to_vec(), triangles)
+}
+
+/// An icosphere stretched five-fold along x: its edges range over a factor of about five.
+pub fn stretched_sphere() -> TriMesh {
+    let mut mesh = icosphere(DVec3::ZERO, 1.0, 6);
+    for p in mesh.positions_mut() {
+        p.x *= 5.0;
+    }
+    mesh
+}
+
+/// A torus sheared along z: edges of several lengths and genus one.
+pub fn sheared_torus() -> TriMesh {
+    let mut mesh = torus(&TorusParams {
+        target_edge: 0.2,
+        ..TorusParams::default()
+    })
+    .expect("torus");
+    for p in mesh.positions_mut() {
+        p.z += 2.0 * p.x;
+    }
+    mesh
 }
