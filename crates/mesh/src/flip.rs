@@ -50,7 +50,7 @@ impl Default for FlipConfig {
 }
 
 /// What [`flip_edges`] did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct FlipReport {
     /// Edges flipped.
     pub flips: usize,

@@ -1,6 +1,7 @@
 //! The tracker's parameters, as read from a RON scenario or built in code.
 
 use meniscus_fields::Integrator;
+use meniscus_mesh::flip::FlipConfig;
 use meniscus_volume::VolumeConfig;
 use serde::{Deserialize, Serialize};
 
@@ -235,6 +236,14 @@ pub struct RemeshRetry {
     /// good (the curl-noise sheets' rims from step 153), every kept step otherwise pays all
     /// its attempts again, most of its time.
     pub max_retries_after_kept: Option<usize>,
+    /// With [`LastResort::KeepAdvected`], the edge flips tried on the kept surface after its
+    /// long edges are split (default `None`: none; see [`meniscus_mesh::flip::flip_edges`]).
+    /// The flipped surface goes through the volume stage and the acceptance checks first;
+    /// when it is refused (a flip moves the surface by up to the height of the tetrahedron
+    /// on the flipped edge, through a sheet nearer than that), the split surface is tried as
+    /// without flips. The flow shears the kept triangles step after step; the flips let
+    /// their edges follow the shear.
+    pub kept_flips: Option<FlipConfig>,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,
 }
@@ -249,8 +258,10 @@ pub enum LastResort {
     /// the flow), its edges longer than the band's upper bound (`edge_bounds.max_factor`
     /// times the reference edge) split at their midpoints
     /// ([`meniscus_mesh::refine::split_long_edges`], which moves no point of the surface),
-    /// after the same volume stage (its own vertices as the seeds) and the same acceptance
-    /// checks. When the stage's offsets make it cross itself even with the crossing
+    /// and, when [`RemeshRetry::kept_flips`] asks, its nearly flat edges flipped where that
+    /// raises the smallest angle (the split-only surface is tried when the flipped one is
+    /// refused), after the same volume stage (its own vertices as the seeds) and the same
+    /// acceptance checks. When the stage's offsets make it cross itself even with the crossing
     /// vertices held, it is kept without the stage (its report then has no
     /// `volume_optimisation`); the step fails only if that surface is refused too (it is
     /// not when the collision hold ran: splitting moves no point), and its report says the
@@ -272,6 +283,7 @@ impl Default for RemeshRetry {
             isotropic_fallback: Some(Sizing::default()),
             last_resort: LastResort::FailStep,
             max_retries_after_kept: None,
+            kept_flips: None,
             accept: Acceptance::default(),
         }
     }

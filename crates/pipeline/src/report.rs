@@ -2,6 +2,7 @@
 //! and the time of each phase.
 
 use meniscus_cvt::Dimension;
+use meniscus_mesh::flip::FlipReport;
 use meniscus_mesh::quality::QualityReport;
 use meniscus_volume::VolumeReport;
 use serde::{Deserialize, Serialize};
@@ -123,6 +124,9 @@ pub struct StepReport {
     /// ([`crate::config::LastResort::KeepAdvected`]; `remesh`, `quality_remeshed` and
     /// `dimension` are then `None`, `retries` lists every attempt).
     pub kept_advected: bool,
+    /// The edge flips of the kept advected surface, when it was kept flipped
+    /// ([`crate::config::RemeshRetry::kept_flips`]).
+    pub kept_flips: Option<FlipReport>,
     /// What the collision hold did to the advected surface, when configured
     /// ([`crate::TrackerConfig::collision_hold`]).
     pub collision_hold: Option<HoldReport>,

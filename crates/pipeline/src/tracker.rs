@@ -9,6 +9,7 @@ use std::time::Instant;
 use glam::DVec3;
 use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
+use meniscus_mesh::flip::{FlipError, flip_edges};
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::{SplitError, split_long_edges};
 use meniscus_mesh::{MeshError, Openness, TriMesh};
@@ -115,6 +116,14 @@ pub enum TrackerError {
         /// Why.
         error: SplitError,
     },
+    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
+    /// edges flipped during step `step`.
+    Flip {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: FlipError,
+    },
     /// Remeshing failed during step `step`.
     Remesh {
         /// The step being taken.
@@ -203,6 +212,12 @@ impl fmt::Display for TrackerError {
                 write!(
                     f,
                     "step {step}: splitting the advected surface's long edges: {error}"
+                )
+            }
+            TrackerError::Flip { step, error } => {
+                write!(
+                    f,
+                    "step {step}: flipping the advected surface's edges: {error}"
                 )
             }
             TrackerError::Refused { step, failure } => write!(
@@ -422,6 +437,7 @@ impl FrontTracker {
         let mut retries = Vec::new();
         let mut dimension = None;
         let mut kept_advected = false;
+        let mut kept_flips = None;
         let (next, kept) = match &self.config.remeshing {
             None => (advected, None),
             Some(config) => {
@@ -564,25 +580,45 @@ impl FrontTracker {
                             // flow stretched them; the next step advects the midpoints), its
                             // vertices its own seeds.
                             let max_length = config.edge_bounds.max_factor * self.reference_edge;
-                            let (kept_mesh, _) = split_long_edges(&advected, max_length)
+                            let (split, _) = split_long_edges(&advected, max_length)
                                 .map_err(|error| TrackerError::Refine { step, error })?;
-                            let seeds = kept_mesh.positions().to_vec();
-                            let kept =
-                                match finish_attempt(&inputs, None, kept_mesh.clone(), &seeds)? {
-                                    Ok(kept) => Ok(kept),
-                                    // The volume stage's offsets crossed a sheet even with the
-                                    // crossing vertices held: the surface as the flow left it,
-                                    // without the stage.
-                                    Err(_) if inputs.volume.is_some() => {
-                                        let bare = AttemptInputs {
-                                            volume: None,
-                                            ..inputs
-                                        };
-                                        finish_attempt(&bare, None, kept_mesh, &seeds)?
-                                    }
-                                    Err(refused) => Err(refused),
-                                };
-                            let (mesh, done) = kept.map_err(|(_, error)| error)?;
+                            let flipped = match &retry.kept_flips {
+                                Some(flips) => Some(
+                                    flip_edges(&split, flips)
+                                        .map_err(|error| TrackerError::Flip { step, error })?,
+                                ),
+                                None => None,
+                            };
+                            let seeds = split.positions().to_vec();
+                            // In order: flipped (when asked), with the volume stage; split
+                            // only, with it (a flip can cut through a thin sheet); split
+                            // only, without it, when its offsets crossed a sheet even with
+                            // the crossing vertices held (the surface as the flow left it).
+                            let bare = AttemptInputs {
+                                volume: None,
+                                ..inputs
+                            };
+                            let flip_report = flipped.as_ref().map(|(_, report)| *report);
+                            let mut candidates = Vec::with_capacity(2);
+                            if let Some((mesh, _)) = flipped {
+                                candidates.push((mesh, true));
+                            }
+                            if inputs.volume.is_some() {
+                                candidates.push((split.clone(), false));
+                            }
+                            let mut kept = None;
+                            for (mesh, is_flipped) in candidates {
+                                if let Ok(accepted) = finish_attempt(&inputs, None, mesh, &seeds)? {
+                                    kept_flips = flip_report.filter(|_| is_flipped);
+                                    kept = Some(accepted);
+                                    break;
+                                }
+                            }
+                            let (mesh, done) = match kept {
+                                Some(accepted) => accepted,
+                                None => finish_attempt(&bare, None, split, &seeds)?
+                                    .map_err(|(_, error)| error)?,
+                            };
                             keep_timings(&mut timings, &done);
                             kept_advected = true;
                             break (mesh, done);
@@ -647,6 +683,7 @@ impl FrontTracker {
             retries,
             dimension,
             kept_advected,
+            kept_flips,
             collision_hold,
             timings,
         };
@@ -1001,6 +1038,15 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
             return Err(TrackerError::InvalidConfig {
                 field: "remeshing.retry.jitter",
                 expected: "in [0, 0.5]",
+            });
+        }
+        if retry
+            .kept_flips
+            .is_some_and(|f| !(f.max_normal_angle_deg >= 0.0 && f.max_normal_angle_deg < 90.0))
+        {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.retry.kept_flips.max_normal_angle_deg",
+                expected: "in [0, 90) degrees",
             });
         }
         if !(retry.anisotropy_per_retry > 0.0 && retry.anisotropy_per_retry.is_finite()) {

@@ -3,6 +3,7 @@
 
 use glam::DVec3;
 use meniscus_fields::{RigidRotationConfig, RigidRotationField, StrainConfig, StrainField};
+use meniscus_mesh::flip::FlipConfig;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
@@ -307,6 +308,44 @@ fn the_kept_advected_surface_has_its_long_edges_split() {
     assert!((report.volume - target).abs() <= 1e-6 * target);
 }
 
+/// With `kept_flips`, the split surface of the strained pancake has its sheared edges
+/// flipped: the same vertices (before the volume stage moves them) and triangle count, a
+/// closed manifold, a smallest angle no lower and a mean radius ratio higher than without
+/// flips, the flips reported and the volume target met all the same.
+#[test]
+fn the_kept_advected_surface_has_its_sheared_edges_flipped() {
+    let step = |flips: Option<FlipConfig>| {
+        let config = config_with(|r| {
+            r.retry.max_retries = 0;
+            r.remesh.conformation.max_rounds = 0;
+            r.retry.last_resort = LastResort::KeepAdvected;
+            r.retry.kept_flips = flips;
+        });
+        let field = StrainField::try_new(StrainConfig::split()).expect("field");
+        let mut tracker = FrontTracker::new(pancake(), config).expect("tracker");
+        let report = tracker.step(&field, 0.0, 1.0).expect("kept");
+        (tracker.surface().clone(), report)
+    };
+    let (split, split_report) = step(None);
+    let (flipped, report) = step(Some(FlipConfig::default()));
+    assert!(split_report.kept_advected && split_report.kept_flips.is_none());
+    assert!(report.kept_advected);
+    let flips = report.kept_flips.expect("kept flipped");
+    assert!(flips.flips > 0, "{flips:?}");
+    flipped
+        .validate(meniscus_mesh::Openness::Closed)
+        .expect("closed manifold");
+    assert_eq!(flipped.vertex_count(), split.vertex_count());
+    assert_eq!(flipped.triangle_count(), split.triangle_count());
+    assert_ne!(flipped.triangles(), split.triangles());
+    assert!(report.quality.min_angle_deg >= split_report.quality.min_angle_deg);
+    assert!(meniscus_topology::self_intersections(&flipped).is_clean());
+    let target = report.volumes.target.expect("a flux target");
+    assert!((report.volume - target).abs() <= 1e-6 * target);
+    // Measured: 2,172 flips, mean radius ratio 0.45 -> 0.61, smallest angle 0.31 -> 0.43 deg.
+    assert!(report.quality.mean_radius_ratio > split_report.quality.mean_radius_ratio);
+}
+
 /// After a step that kept the advected surface, `max_retries_after_kept` bounds the next
 /// step's attempts; the count of kept steps in a row travels in the checkpoint, so a resumed
 /// run takes the same next step, bit for bit. Unset, every step makes all its attempts.
@@ -418,6 +457,14 @@ fn retry_settings_are_checked_and_read_from_ron() {
         invalid(|r| r.retry.anisotropy_per_retry = 0.0),
         "remeshing.retry.anisotropy_per_retry"
     );
+    assert_eq!(
+        invalid(|r| {
+            r.retry.kept_flips = Some(FlipConfig {
+                max_normal_angle_deg: 90.0,
+            })
+        }),
+        "remeshing.retry.kept_flips.max_normal_angle_deg"
+    );
     for angle in [61.0, -1.0, f64::NAN] {
         let field = match FrontTracker::new(
             sphere(),
@@ -450,6 +497,15 @@ fn retry_settings_are_checked_and_read_from_ron() {
     let read: RemeshingConfig =
         ron::from_str("(retry: (max_retries_after_kept: Some(0)))").expect("ron");
     assert_eq!(read.retry.max_retries_after_kept, Some(0));
+    assert_eq!(read.retry.kept_flips, None);
+    let read: RemeshingConfig =
+        ron::from_str("(retry: (kept_flips: Some((max_normal_angle_deg: 5.0))))").expect("ron");
+    assert_eq!(
+        read.retry.kept_flips,
+        Some(FlipConfig {
+            max_normal_angle_deg: 5.0
+        })
+    );
     assert_eq!(
         RemeshingConfig::default().retry.last_resort,
         LastResort::FailStep
