@@ -5,8 +5,9 @@
 //! surface and names the first offending element otherwise ([`MeshError`]). The submodules
 //! hold the connectivity ([`adjacency`]: edges, triangle neighbours, vertex one-rings), the
 //! global measures ([`measures`]: components, Euler characteristic, genus, volume, area), the
-//! quality metrics every report uses ([`quality`]), two mutating filters for advected surfaces
-//! ([`refine`]: long edges split; [`flip`]: edges flipped for larger angles), the shape
+//! quality metrics every report uses ([`quality`]), three mutating filters for advected
+//! surfaces ([`refine`]: long edges split; [`collapse`]: short edges collapsed; [`flip`]:
+//! edges flipped for larger angles), the shape
 //! generators of tests and fixtures ([`generators`]) and a deterministic random generator
 //! ([`rng`]).
 //!
@@ -14,6 +15,7 @@
 
 pub mod adjacency;
 mod closest;
+pub mod collapse;
 mod error;
 pub mod flip;
 pub mod generators;
