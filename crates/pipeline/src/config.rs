@@ -1,6 +1,7 @@
 //! The tracker's parameters, as read from a RON scenario or built in code.
 
 use meniscus_fields::Integrator;
+use meniscus_mesh::collapse::CollapseConfig;
 use meniscus_mesh::flip::FlipConfig;
 use meniscus_volume::VolumeConfig;
 use serde::{Deserialize, Serialize};
@@ -236,13 +237,20 @@ pub struct RemeshRetry {
     /// good (the curl-noise sheets' rims from step 153), every kept step otherwise pays all
     /// its attempts again, most of its time.
     pub max_retries_after_kept: Option<usize>,
+    /// With [`LastResort::KeepAdvected`], the collapses of the kept surface's edges shorter
+    /// than the band's lower bound (`edge_bounds.min_factor` times the reference edge), made
+    /// after its long edges are split (default `None`: none; see
+    /// [`meniscus_mesh::collapse::collapse_short_edges`], given the band's upper bound too).
+    /// Where the flow converges it crowds the kept vertices, step after step; without them
+    /// the kept surface only grows. Refused like the flips below.
+    pub kept_collapses: Option<CollapseConfig>,
     /// With [`LastResort::KeepAdvected`], the edge flips tried on the kept surface after its
-    /// long edges are split (default `None`: none; see [`meniscus_mesh::flip::flip_edges`]).
-    /// The flipped surface goes through the volume stage and the acceptance checks first;
-    /// when it is refused (a flip moves the surface by up to the height of the tetrahedron
-    /// on the flipped edge, through a sheet nearer than that), the split surface is tried as
-    /// without flips. The flow shears the kept triangles step after step; the flips let
-    /// their edges follow the shear.
+    /// long edges are split and its short ones collapsed (default `None`: none; see
+    /// [`meniscus_mesh::flip::flip_edges`]). The refined surface goes through the volume
+    /// stage and the acceptance checks first; when it is refused (a collapse or a flip moves
+    /// the surface, by up to the height of the tetrahedron on a flipped edge, through a sheet
+    /// nearer than that), the split surface is tried as without them. The flow shears the
+    /// kept triangles step after step; the flips let their edges follow the shear.
     pub kept_flips: Option<FlipConfig>,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,
@@ -258,9 +266,9 @@ pub enum LastResort {
     /// the flow), its edges longer than the band's upper bound (`edge_bounds.max_factor`
     /// times the reference edge) split at their midpoints
     /// ([`meniscus_mesh::refine::split_long_edges`], which moves no point of the surface),
-    /// and, when [`RemeshRetry::kept_flips`] asks, its nearly flat edges flipped where that
-    /// raises the smallest angle (the split-only surface is tried when the flipped one is
-    /// refused), after the same volume stage (its own vertices as the seeds) and the same
+    /// and, when [`RemeshRetry::kept_collapses`] and [`RemeshRetry::kept_flips`] ask, its
+    /// short edges collapsed and its nearly flat edges flipped where that raises the smallest
+    /// angle (the split-only surface is tried when that one is refused), after the same volume stage (its own vertices as the seeds) and the same
     /// acceptance checks. When the stage's offsets make it cross itself even with the crossing
     /// vertices held, it is kept without the stage (its report then has no
     /// `volume_optimisation`); the step fails only if that surface is refused too (it is
@@ -283,6 +291,7 @@ impl Default for RemeshRetry {
             isotropic_fallback: Some(Sizing::default()),
             last_resort: LastResort::FailStep,
             max_retries_after_kept: None,
+            kept_collapses: None,
             kept_flips: None,
             accept: Acceptance::default(),
         }

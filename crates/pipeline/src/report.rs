@@ -2,6 +2,7 @@
 //! and the time of each phase.
 
 use meniscus_cvt::Dimension;
+use meniscus_mesh::collapse::CollapseReport;
 use meniscus_mesh::flip::FlipReport;
 use meniscus_mesh::quality::QualityReport;
 use meniscus_volume::VolumeReport;
@@ -124,6 +125,9 @@ pub struct StepReport {
     /// ([`crate::config::LastResort::KeepAdvected`]; `remesh`, `quality_remeshed` and
     /// `dimension` are then `None`, `retries` lists every attempt).
     pub kept_advected: bool,
+    /// The edge collapses of the kept advected surface, when it was kept collapsed
+    /// ([`crate::config::RemeshRetry::kept_collapses`]).
+    pub kept_collapses: Option<CollapseReport>,
     /// The edge flips of the kept advected surface, when it was kept flipped
     /// ([`crate::config::RemeshRetry::kept_flips`]).
     pub kept_flips: Option<FlipReport>,

@@ -9,6 +9,7 @@ use std::time::Instant;
 use glam::DVec3;
 use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
+use meniscus_mesh::collapse::{CollapseError, collapse_short_edges};
 use meniscus_mesh::flip::{FlipError, flip_edges};
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::{SplitError, split_long_edges};
@@ -117,6 +118,14 @@ pub enum TrackerError {
         error: SplitError,
     },
     /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
+    /// short edges collapsed during step `step`.
+    Collapse {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: CollapseError,
+    },
+    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
     /// edges flipped during step `step`.
     Flip {
         /// The step being taken.
@@ -212,6 +221,12 @@ impl fmt::Display for TrackerError {
                 write!(
                     f,
                     "step {step}: splitting the advected surface's long edges: {error}"
+                )
+            }
+            TrackerError::Collapse { step, error } => {
+                write!(
+                    f,
+                    "step {step}: collapsing the advected surface's short edges: {error}"
                 )
             }
             TrackerError::Flip { step, error } => {
@@ -437,6 +452,7 @@ impl FrontTracker {
         let mut retries = Vec::new();
         let mut dimension = None;
         let mut kept_advected = false;
+        let mut kept_collapses = None;
         let mut kept_flips = None;
         let (next, kept) = match &self.config.remeshing {
             None => (advected, None),
@@ -582,42 +598,62 @@ impl FrontTracker {
                             let max_length = config.edge_bounds.max_factor * self.reference_edge;
                             let (split, _) = split_long_edges(&advected, max_length)
                                 .map_err(|error| TrackerError::Refine { step, error })?;
-                            let flipped = match &retry.kept_flips {
-                                Some(flips) => Some(
-                                    flip_edges(&split, flips)
-                                        .map_err(|error| TrackerError::Flip { step, error })?,
-                                ),
-                                None => None,
-                            };
-                            let seeds = split.positions().to_vec();
-                            // In order: flipped (when asked), with the volume stage; split
-                            // only, with it (a flip can cut through a thin sheet); split
-                            // only, without it, when its offsets crossed a sheet even with
-                            // the crossing vertices held (the surface as the flow left it).
+                            // The split surface coarsened where the flow crowded its
+                            // vertices and flipped where it sheared its triangles, when
+                            // asked: the collapses and flips made.
+                            let mut refined = None;
+                            if let Some(collapses) = &retry.kept_collapses {
+                                let min_length =
+                                    config.edge_bounds.min_factor * self.reference_edge;
+                                let (mesh, report) =
+                                    collapse_short_edges(&split, min_length, max_length, collapses)
+                                        .map_err(|error| TrackerError::Collapse { step, error })?;
+                                refined = Some((mesh, Some(report), None));
+                            }
+                            if let Some(flips) = &retry.kept_flips {
+                                let (from, collapsed) = match refined.take() {
+                                    Some((mesh, collapsed, _)) => (mesh, collapsed),
+                                    None => (split.clone(), None),
+                                };
+                                let (mesh, report) = flip_edges(&from, flips)
+                                    .map_err(|error| TrackerError::Flip { step, error })?;
+                                refined = Some((mesh, collapsed, Some(report)));
+                            }
+                            // In order: refined (when asked), with the volume stage; split
+                            // only, with it (a collapse or a flip can cut through a thin
+                            // sheet); split only, without it, when its offsets crossed a
+                            // sheet even with the crossing vertices held (the surface as the
+                            // flow left it).
                             let bare = AttemptInputs {
                                 volume: None,
                                 ..inputs
                             };
-                            let flip_report = flipped.as_ref().map(|(_, report)| *report);
                             let mut candidates = Vec::with_capacity(2);
-                            if let Some((mesh, _)) = flipped {
-                                candidates.push((mesh, true));
+                            if let Some((mesh, collapsed, flipped)) = refined {
+                                candidates.push((mesh, Some((collapsed, flipped))));
                             }
                             if inputs.volume.is_some() {
-                                candidates.push((split.clone(), false));
+                                candidates.push((split.clone(), None));
                             }
                             let mut kept = None;
-                            for (mesh, is_flipped) in candidates {
+                            for (mesh, refinement) in candidates {
+                                // A collapsed surface has fewer vertices: they are its seeds.
+                                let seeds = mesh.positions().to_vec();
                                 if let Ok(accepted) = finish_attempt(&inputs, None, mesh, &seeds)? {
-                                    kept_flips = flip_report.filter(|_| is_flipped);
+                                    if let Some((collapsed, flipped)) = refinement {
+                                        (kept_collapses, kept_flips) = (collapsed, flipped);
+                                    }
                                     kept = Some(accepted);
                                     break;
                                 }
                             }
                             let (mesh, done) = match kept {
                                 Some(accepted) => accepted,
-                                None => finish_attempt(&bare, None, split, &seeds)?
-                                    .map_err(|(_, error)| error)?,
+                                None => {
+                                    let seeds = split.positions().to_vec();
+                                    finish_attempt(&bare, None, split, &seeds)?
+                                        .map_err(|(_, error)| error)?
+                                }
                             };
                             keep_timings(&mut timings, &done);
                             kept_advected = true;
@@ -683,6 +719,7 @@ impl FrontTracker {
             retries,
             dimension,
             kept_advected,
+            kept_collapses,
             kept_flips,
             collision_hold,
             timings,
@@ -1038,6 +1075,15 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
             return Err(TrackerError::InvalidConfig {
                 field: "remeshing.retry.jitter",
                 expected: "in [0, 0.5]",
+            });
+        }
+        if retry
+            .kept_collapses
+            .is_some_and(|c| !(c.max_normal_angle_deg >= 0.0 && c.max_normal_angle_deg < 90.0))
+        {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.retry.kept_collapses.max_normal_angle_deg",
+                expected: "in [0, 90) degrees",
             });
         }
         if retry

@@ -3,13 +3,14 @@
 
 use glam::DVec3;
 use meniscus_fields::{RigidRotationConfig, RigidRotationField, StrainConfig, StrainField};
+use meniscus_mesh::collapse::CollapseConfig;
 use meniscus_mesh::flip::FlipConfig;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
     AttemptFailure, BelowGuardAngle, EdgeBounds, EdgeMetric, FrontTracker, LastResort,
-    QualityGuard, RemeshingConfig, SamplingError, SelfIntersectionCheck, Sizing, StepReport,
-    TrackerConfig, TrackerError, VolumeTarget, adaptive_samples,
+    QualityGuard, RemeshRetry, RemeshingConfig, SamplingError, SelfIntersectionCheck, Sizing,
+    StepReport, TrackerConfig, TrackerError, VolumeTarget, adaptive_samples,
 };
 
 fn sphere() -> TriMesh {
@@ -308,42 +309,83 @@ fn the_kept_advected_surface_has_its_long_edges_split() {
     assert!((report.volume - target).abs() <= 1e-6 * target);
 }
 
+/// One step of `field` over a unit time on the pancake, its every remeshing attempt failing
+/// (no repair rounds, no retry), so that the advected surface is kept, refined as `refine`
+/// asks.
+fn kept_pancake(
+    field: &StrainField,
+    refine: impl FnOnce(&mut RemeshRetry),
+) -> (TriMesh, StepReport) {
+    let config = config_with(|r| {
+        r.retry.max_retries = 0;
+        r.remesh.conformation.max_rounds = 0;
+        r.retry.last_resort = LastResort::KeepAdvected;
+        refine(&mut r.retry);
+    });
+    let mut tracker = FrontTracker::new(pancake(), config).expect("tracker");
+    let report = tracker.step(field, 0.0, 1.0).expect("kept");
+    assert!(report.kept_advected);
+    let target = report.volumes.target.expect("a flux target");
+    assert!((report.volume - target).abs() <= 1e-6 * target);
+    let kept = tracker.surface().clone();
+    kept.validate(meniscus_mesh::Openness::Closed)
+        .expect("closed manifold");
+    assert!(meniscus_topology::self_intersections(&kept).is_clean());
+    (kept, report)
+}
+
 /// With `kept_flips`, the split surface of the strained pancake has its sheared edges
-/// flipped: the same vertices (before the volume stage moves them) and triangle count, a
-/// closed manifold, a smallest angle no lower and a mean radius ratio higher than without
-/// flips, the flips reported and the volume target met all the same.
+/// flipped: the same vertex and triangle counts, a smallest angle no lower and a mean
+/// radius ratio higher than without flips, the flips reported, and (in `kept_pancake`) a
+/// closed manifold free of self-intersections meeting the volume target.
 #[test]
 fn the_kept_advected_surface_has_its_sheared_edges_flipped() {
-    let step = |flips: Option<FlipConfig>| {
-        let config = config_with(|r| {
-            r.retry.max_retries = 0;
-            r.remesh.conformation.max_rounds = 0;
-            r.retry.last_resort = LastResort::KeepAdvected;
-            r.retry.kept_flips = flips;
-        });
-        let field = StrainField::try_new(StrainConfig::split()).expect("field");
-        let mut tracker = FrontTracker::new(pancake(), config).expect("tracker");
-        let report = tracker.step(&field, 0.0, 1.0).expect("kept");
-        (tracker.surface().clone(), report)
-    };
-    let (split, split_report) = step(None);
-    let (flipped, report) = step(Some(FlipConfig::default()));
-    assert!(split_report.kept_advected && split_report.kept_flips.is_none());
-    assert!(report.kept_advected);
+    let field = StrainField::try_new(StrainConfig::split()).expect("field");
+    let (split, split_report) = kept_pancake(&field, |_| {});
+    let (flipped, report) = kept_pancake(&field, |r| r.kept_flips = Some(FlipConfig::default()));
+    assert!(split_report.kept_flips.is_none() && report.kept_collapses.is_none());
     let flips = report.kept_flips.expect("kept flipped");
     assert!(flips.flips > 0, "{flips:?}");
-    flipped
-        .validate(meniscus_mesh::Openness::Closed)
-        .expect("closed manifold");
     assert_eq!(flipped.vertex_count(), split.vertex_count());
     assert_eq!(flipped.triangle_count(), split.triangle_count());
     assert_ne!(flipped.triangles(), split.triangles());
     assert!(report.quality.min_angle_deg >= split_report.quality.min_angle_deg);
-    assert!(meniscus_topology::self_intersections(&flipped).is_clean());
-    let target = report.volumes.target.expect("a flux target");
-    assert!((report.volume - target).abs() <= 1e-6 * target);
     // Measured: 2,172 flips, mean radius ratio 0.45 -> 0.61, smallest angle 0.31 -> 0.43 deg.
     assert!(report.quality.mean_radius_ratio > split_report.quality.mean_radius_ratio);
+}
+
+/// With `kept_collapses`, the pancake compressed e-fold along x keeps fewer vertices: its
+/// edges below the band's lower bound collapse (one vertex fewer each), and nine in ten of
+/// them go.
+#[test]
+fn the_kept_advected_surface_has_its_crowded_edges_collapsed() {
+    let field = StrainField::try_new(StrainConfig::merge()).expect("field");
+    let (plain, plain_report) = kept_pancake(&field, |_| {});
+    let (collapsed, report) = kept_pancake(&field, |r| {
+        r.kept_collapses = Some(CollapseConfig::default());
+    });
+    assert!(plain_report.kept_collapses.is_none() && report.kept_flips.is_none());
+    let collapses = report.kept_collapses.expect("kept collapsed").collapses;
+    assert!(collapses > 0);
+    assert_eq!(collapsed.vertex_count(), plain.vertex_count() - collapses);
+    let min_length =
+        RemeshingConfig::default().edge_bounds.min_factor * pancake().mean_edge_length();
+    let short = |mesh: &TriMesh| {
+        let p = mesh.positions();
+        Adjacency::try_new(mesh)
+            .expect("adjacency")
+            .edges()
+            .iter()
+            .filter(|&&[a, b]| p[a as usize].distance(p[b as usize]) < min_length)
+            .count()
+    };
+    assert!(
+        short(&collapsed) * 10 < short(&plain),
+        "{} {}",
+        short(&collapsed),
+        short(&plain)
+    );
+    // Measured: 706 collapses of 1,174 vertices, 1,092 short edges down to 66.
 }
 
 /// After a step that kept the advected surface, `max_retries_after_kept` bounds the next
@@ -464,6 +506,14 @@ fn retry_settings_are_checked_and_read_from_ron() {
             })
         }),
         "remeshing.retry.kept_flips.max_normal_angle_deg"
+    );
+    assert_eq!(
+        invalid(|r| {
+            r.retry.kept_collapses = Some(CollapseConfig {
+                max_normal_angle_deg: f64::NAN,
+            })
+        }),
+        "remeshing.retry.kept_collapses.max_normal_angle_deg"
     );
     for angle in [61.0, -1.0, f64::NAN] {
         let field = match FrontTracker::new(
