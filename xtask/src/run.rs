@@ -115,6 +115,14 @@ pub struct MetricsRow {
     /// 0 without it).
     #[serde(default)]
     pub held_vertices: usize,
+    /// Edges of the kept advected surface collapsed
+    /// ([`meniscus_pipeline::RemeshRetry::kept_collapses`]; 0 otherwise).
+    #[serde(default)]
+    pub kept_collapses: usize,
+    /// Edges of the kept advected surface flipped
+    /// ([`meniscus_pipeline::RemeshRetry::kept_flips`]; 0 otherwise).
+    #[serde(default)]
+    pub kept_flips: usize,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
@@ -122,7 +130,7 @@ mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
 t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
 remeshed_mean_radius_ratio,guard_rounds,min_size_factor,retries,anisotropy_factor,t_acceptance,t_retried,\
-kept_advected,held_vertices";
+kept_advected,held_vertices,kept_collapses,kept_flips";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -151,6 +159,8 @@ impl MetricsRow {
             anisotropy_factor: f64::NAN,
             kept_advected: false,
             held_vertices: 0,
+            kept_collapses: 0,
+            kept_flips: 0,
         }
     }
 
@@ -199,6 +209,8 @@ impl MetricsRow {
                 .collision_hold
                 .as_ref()
                 .map_or(0, |h| h.held_vertices),
+            kept_collapses: report.kept_collapses.map_or(0, |c| c.collapses),
+            kept_flips: report.kept_flips.map_or(0, |f| f.flips),
         }
     }
 
@@ -207,7 +219,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{},{}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{},{},{},{}",
             self.step,
             self.time,
             self.vertices,
@@ -246,6 +258,8 @@ impl MetricsRow {
             self.timings.retried,
             u8::from(self.kept_advected),
             self.held_vertices,
+            self.kept_collapses,
+            self.kept_flips,
         );
     }
 }

@@ -1077,23 +1077,23 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
                 expected: "in [0, 0.5]",
             });
         }
-        if retry
-            .kept_collapses
-            .is_some_and(|c| !(c.max_normal_angle_deg >= 0.0 && c.max_normal_angle_deg < 90.0))
-        {
-            return Err(TrackerError::InvalidConfig {
-                field: "remeshing.retry.kept_collapses.max_normal_angle_deg",
-                expected: "in [0, 90) degrees",
-            });
-        }
-        if retry
-            .kept_flips
-            .is_some_and(|f| !(f.max_normal_angle_deg >= 0.0 && f.max_normal_angle_deg < 90.0))
-        {
-            return Err(TrackerError::InvalidConfig {
-                field: "remeshing.retry.kept_flips.max_normal_angle_deg",
-                expected: "in [0, 90) degrees",
-            });
+        let normal_bounds = [
+            (
+                "remeshing.retry.kept_collapses.max_normal_angle_deg",
+                retry.kept_collapses.map(|c| c.max_normal_angle_deg),
+            ),
+            (
+                "remeshing.retry.kept_flips.max_normal_angle_deg",
+                retry.kept_flips.map(|f| f.max_normal_angle_deg),
+            ),
+        ];
+        for (field, bound) in normal_bounds {
+            if bound.is_some_and(|b| !(0.0..90.0).contains(&b)) {
+                return Err(TrackerError::InvalidConfig {
+                    field,
+                    expected: "in [0, 90) degrees",
+                });
+            }
         }
         if !(retry.anisotropy_per_retry > 0.0 && retry.anisotropy_per_retry.is_finite()) {
             return Err(TrackerError::InvalidConfig {
