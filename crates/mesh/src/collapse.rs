@@ -69,6 +69,13 @@ pub enum CollapseError {
         /// The bound given.
         value: f64,
     },
+    /// The spared-vertex mask does not have one entry per vertex.
+    SparedLength {
+        /// Entries given.
+        given: usize,
+        /// Vertices of the mesh.
+        vertices: usize,
+    },
     /// The mesh is not closed, oriented and manifold.
     Mesh(MeshError),
 }
@@ -88,6 +95,10 @@ impl fmt::Display for CollapseError {
                 f,
                 "the normal angle bound {value} deg is not a finite angle in [0, 90)"
             ),
+            CollapseError::SparedLength { given, vertices } => write!(
+                f,
+                "the spared-vertex mask has {given} entries for {vertices} vertices"
+            ),
             CollapseError::Mesh(error) => write!(f, "{error}"),
         }
     }
@@ -106,13 +117,16 @@ impl From<MeshError> for CollapseError {
 /// Of an edge's two ends the one removed is the one whose moving triangles turn least (the
 /// higher index on a tie); ties in length go to the lower vertex indices. The kept vertices
 /// stay in their order with their positions; so the result depends on the input alone.
-/// Fails when the bounds are out of range or when `mesh` is not closed, oriented and
-/// manifold ([`TriMesh::validate`]).
+/// No collapse removes, keeps or moves a triangle around a vertex of `spared` (`true` for
+/// spared; `None` spares none). Fails when the bounds are out of range, when `spared` has
+/// not one entry per vertex, or when `mesh` is not closed, oriented and manifold
+/// ([`TriMesh::validate`]).
 pub fn collapse_short_edges(
     mesh: &TriMesh,
     min_length: f64,
     max_length: f64,
     config: &CollapseConfig,
+    spared: Option<&[bool]>,
 ) -> Result<(TriMesh, CollapseReport), CollapseError> {
     if !(min_length >= 0.0 && min_length < max_length && max_length.is_finite()) {
         return Err(CollapseError::InvalidLengths {
@@ -124,8 +138,16 @@ pub fn collapse_short_edges(
     if !(bound.is_finite() && (0.0..90.0).contains(&bound)) {
         return Err(CollapseError::InvalidNormalAngle { value: bound });
     }
+    if let Some(mask) = spared
+        && mask.len() != mesh.vertex_count()
+    {
+        return Err(CollapseError::SparedLength {
+            given: mask.len(),
+            vertices: mesh.vertex_count(),
+        });
+    }
     mesh.validate(crate::Openness::Closed)?;
-    let mut state = Collapsing::new(mesh, bound.to_radians().cos(), max_length);
+    let mut state = Collapsing::new(mesh, bound.to_radians().cos(), max_length, spared);
     let mut report = CollapseReport::default();
     while report.passes < MAX_PASSES {
         report.passes += 1;
@@ -162,14 +184,16 @@ struct Collapsing {
     live: Vec<bool>,
     incident: Vec<Vec<u32>>,
     removed: Vec<bool>,
+    spared: Vec<bool>,
     min_cos: f64,
     max_length: f64,
 }
 
 impl Collapsing {
-    fn new(mesh: &TriMesh, min_cos: f64, max_length: f64) -> Self {
+    fn new(mesh: &TriMesh, min_cos: f64, max_length: f64, spared: Option<&[bool]>) -> Self {
         let (positions, triangles) = mesh.clone().into_parts();
         let mut state = Self {
+            spared: spared.map_or_else(|| vec![false; positions.len()], <[bool]>::to_vec),
             live: vec![true; triangles.len()],
             incident: Vec::new(),
             removed: vec![false; positions.len()],
@@ -195,12 +219,15 @@ impl Collapsing {
     fn compact(&mut self) {
         let mut new_index = vec![u32::MAX; self.positions.len()];
         let mut positions = Vec::with_capacity(self.positions.len());
+        let mut spared = Vec::with_capacity(self.positions.len());
         for (v, &p) in self.positions.iter().enumerate() {
             if !self.removed[v] {
                 new_index[v] = positions.len() as u32;
                 positions.push(p);
+                spared.push(self.spared[v]);
             }
         }
+        self.spared = spared;
         let triangles = self
             .triangles
             .iter()
@@ -264,6 +291,10 @@ impl Collapsing {
             return false;
         }
         let (ring_a, ring_b) = (self.neighbours(a), self.neighbours(b));
+        let spared = |v: &u32| self.spared[*v as usize];
+        if spared(&a) || spared(&b) || ring_a.iter().chain(&ring_b).any(spared) {
+            return false;
+        }
         let shared = ring_a
             .iter()
             .filter(|w| ring_b.binary_search(w).is_ok())

@@ -66,6 +66,13 @@ pub enum FlipError {
         /// The bound given.
         value: f64,
     },
+    /// The spared-vertex mask does not have one entry per vertex.
+    SparedLength {
+        /// Entries given.
+        given: usize,
+        /// Vertices of the mesh.
+        vertices: usize,
+    },
     /// The mesh has no edge adjacency.
     Mesh(MeshError),
 }
@@ -76,6 +83,10 @@ impl fmt::Display for FlipError {
             FlipError::InvalidNormalAngle { value } => write!(
                 f,
                 "the normal angle bound {value} deg is not a finite angle in [0, 90)"
+            ),
+            FlipError::SparedLength { given, vertices } => write!(
+                f,
+                "the spared-vertex mask has {given} entries for {vertices} vertices"
             ),
             FlipError::Mesh(error) => write!(f, "{error}"),
         }
@@ -96,12 +107,27 @@ impl From<MeshError> for FlipError {
 /// pass and the new diagonal is not an edge yet (a flip must not make the surface
 /// non-manifold); so the result depends on the input alone. The vertices, their positions
 /// and the number of triangles stay; a closed, oriented, manifold mesh stays one. Fails when
-/// the bound is out of range or when `mesh` has no edge adjacency ([`Adjacency::try_new`]).
-pub fn flip_edges(mesh: &TriMesh, config: &FlipConfig) -> Result<(TriMesh, FlipReport), FlipError> {
+/// the bound is out of range, when `spared` (vertices no flip may touch, `true` for spared;
+/// `None` spares none) has not one entry per vertex, or when `mesh` has no edge adjacency
+/// ([`Adjacency::try_new`]).
+pub fn flip_edges(
+    mesh: &TriMesh,
+    config: &FlipConfig,
+    spared: Option<&[bool]>,
+) -> Result<(TriMesh, FlipReport), FlipError> {
     let bound = config.max_normal_angle_deg;
     if !(bound.is_finite() && (0.0..90.0).contains(&bound)) {
         return Err(FlipError::InvalidNormalAngle { value: bound });
     }
+    if let Some(mask) = spared
+        && mask.len() != mesh.vertex_count()
+    {
+        return Err(FlipError::SparedLength {
+            given: mask.len(),
+            vertices: mesh.vertex_count(),
+        });
+    }
+    let is_spared = |v: u32| spared.is_some_and(|mask| mask[v as usize]);
     let min_cos = bound.to_radians().cos();
     let (mut positions, mut triangles) = mesh.clone().into_parts();
     let mut report = FlipReport::default();
@@ -135,7 +161,10 @@ pub fn flip_edges(mesh: &TriMesh, config: &FlipConfig) -> Result<(TriMesh, FlipR
                 // Two triangles with `a -> b`: not oriented, so not flipped.
                 continue;
             };
-            if c == d || has_edge(&adjacency, &created, c, d) {
+            if c == d || [a, b, c, d].into_iter().any(is_spared) {
+                continue;
+            }
+            if has_edge(&adjacency, &created, c, d) {
                 continue;
             }
             let p = |v: u32| positions_now[v as usize];

@@ -34,7 +34,7 @@ fn check(
     config: &CollapseConfig,
 ) -> (TriMesh, CollapseReport) {
     let (collapsed, report) =
-        collapse_short_edges(mesh, min_length, max_length, config).expect("collapse");
+        collapse_short_edges(mesh, min_length, max_length, config, None).expect("collapse");
     assert_eq!(
         collapsed.vertex_count(),
         mesh.vertex_count() - report.collapses
@@ -61,9 +61,10 @@ fn check(
     let longest = edge_lengths(&collapsed).into_iter().fold(0.0, f64::max);
     assert!(longest <= max_length.max(longest_before), "{longest}");
     let (_, second) =
-        collapse_short_edges(&collapsed, min_length, max_length, config).expect("again");
+        collapse_short_edges(&collapsed, min_length, max_length, config, None).expect("again");
     assert_eq!(second.collapses, 0, "not a fixed point after {report:?}");
-    let (same, _) = collapse_short_edges(mesh, min_length, max_length, config).expect("collapse");
+    let (same, _) =
+        collapse_short_edges(mesh, min_length, max_length, config, None).expect("collapse");
     assert_eq!(same.positions(), collapsed.positions());
     assert_eq!(same.triangles(), collapsed.triangles());
     (collapsed, report)
@@ -142,6 +143,21 @@ fn a_vertex_pulled_onto_its_neighbour_is_removed() {
         .filter(|p| !collapsed.positions().contains(p))
         .count();
     assert_eq!(gone, 1);
+    // Spared, either end (or a neighbour) keeps the edge.
+    for v in [a, b] {
+        let mut spared = vec![false; mesh.vertex_count()];
+        spared[v as usize] = true;
+        let (kept, none) = collapse_short_edges(
+            &mesh,
+            0.1 * h,
+            1.5 * h,
+            &CollapseConfig::default(),
+            Some(&spared),
+        )
+        .expect("collapse");
+        assert_eq!(none.collapses, 0);
+        assert_eq!(kept.positions(), mesh.positions());
+    }
 }
 
 /// A tetrahedron has no edge whose collapse keeps a closed manifold: each end has three
@@ -163,7 +179,7 @@ fn bad_bounds_and_open_meshes_are_refused() {
         (f64::NAN, 1.0),
     ] {
         assert!(matches!(
-            collapse_short_edges(&sphere, min, max, &config),
+            collapse_short_edges(&sphere, min, max, &config, None),
             Err(CollapseError::InvalidLengths { .. })
         ));
     }
@@ -175,14 +191,19 @@ fn bad_bounds_and_open_meshes_are_refused() {
                 1.0,
                 &CollapseConfig {
                     max_normal_angle_deg: bound
-                }
+                },
+                None
             ),
             Err(CollapseError::InvalidNormalAngle { .. })
         ));
     }
     let open = without_triangles(&sphere, &[0]);
     assert!(matches!(
-        collapse_short_edges(&open, 0.1, 1.0, &config),
+        collapse_short_edges(&open, 0.1, 1.0, &config, None),
         Err(CollapseError::Mesh(_))
+    ));
+    assert!(matches!(
+        collapse_short_edges(&sphere, 0.1, 1.0, &config, Some(&[true; 2])),
+        Err(CollapseError::SparedLength { given: 2, .. })
     ));
 }

@@ -15,7 +15,7 @@ use meniscus_mesh::{Openness, SurfaceMeasures, TriMesh};
 /// module's termination argument; so the smallest angle is not lower), a fixed point (flipping again flips nothing), the same result
 /// each time, and, for a closed input, a closed, oriented, manifold result with its genus.
 fn check(mesh: &TriMesh, config: &FlipConfig) -> (TriMesh, FlipReport) {
-    let (flipped, report) = flip_edges(mesh, config).expect("flip");
+    let (flipped, report) = flip_edges(mesh, config, None).expect("flip");
     assert_eq!(flipped.positions(), mesh.positions());
     assert_eq!(flipped.triangle_count(), mesh.triangle_count());
     let before = sorted_smallest_angles(mesh);
@@ -25,10 +25,10 @@ fn check(mesh: &TriMesh, config: &FlipConfig) -> (TriMesh, FlipReport) {
     } else {
         assert_eq!(flipped.triangles(), mesh.triangles());
     }
-    let (again, second) = flip_edges(&flipped, config).expect("flip again");
+    let (again, second) = flip_edges(&flipped, config, None).expect("flip again");
     assert_eq!(second.flips, 0, "not a fixed point after {report:?}");
     assert_eq!(again.triangles(), flipped.triangles());
-    let (same, _) = flip_edges(mesh, config).expect("flip");
+    let (same, _) = flip_edges(mesh, config, None).expect("flip");
     assert_eq!(same.triangles(), flipped.triangles());
     if mesh.validate(Openness::Closed).is_ok() {
         flipped.validate(Openness::Closed).expect("closed manifold");
@@ -140,15 +140,41 @@ fn bad_bounds_and_non_manifold_meshes_are_refused() {
                 &sphere,
                 &FlipConfig {
                     max_normal_angle_deg: bound
-                }
+                },
+                None
             ),
             Err(FlipError::InvalidNormalAngle { .. })
         ));
     }
+    assert!(matches!(
+        flip_edges(&sphere, &FlipConfig::default(), Some(&[false; 3])),
+        Err(FlipError::SparedLength { given: 3, .. })
+    ));
     let positions = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::NEG_Y, DVec3::Z];
     let fan = TriMesh::new_unchecked(positions, vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
     assert!(matches!(
-        flip_edges(&fan, &FlipConfig::default()),
+        flip_edges(&fan, &FlipConfig::default(), None),
         Err(FlipError::Mesh(_))
     ));
+}
+
+/// No flip touches a spared vertex: sparing the sheared grid's left half, only the cells
+/// wholly in its right half get their short diagonals; sparing every vertex flips nothing.
+#[test]
+fn spared_vertices_are_left_alone() {
+    let n = 8;
+    let grid = sheared_grid(n, 0.8);
+    let spared: Vec<bool> = (0..=n).flat_map(|_| (0..=n).map(|i| i <= n / 2)).collect();
+    let (flipped, report) = flip_edges(&grid, &FlipConfig::default(), Some(&spared)).expect("flip");
+    // Cells with both columns above n / 2: (n / 2 - 1) of n per row.
+    assert_eq!(report.flips, ((n / 2 - 1) * n) as usize);
+    for (old, new) in grid.triangles().iter().zip(flipped.triangles()) {
+        if old != new {
+            assert!(old.iter().chain(new).all(|&v| !spared[v as usize]));
+        }
+    }
+    let all = vec![true; grid.vertex_count()];
+    let (same, none) = flip_edges(&grid, &FlipConfig::default(), Some(&all)).expect("flip");
+    assert_eq!(none.flips, 0);
+    assert_eq!(same.triangles(), grid.triangles());
 }

@@ -246,11 +246,13 @@ pub struct RemeshRetry {
     pub kept_collapses: Option<CollapseConfig>,
     /// With [`LastResort::KeepAdvected`], the edge flips tried on the kept surface after its
     /// long edges are split and its short ones collapsed (default `None`: none; see
-    /// [`meniscus_mesh::flip::flip_edges`]). The refined surface goes through the volume
-    /// stage and the acceptance checks first; when it is refused (a collapse or a flip moves
-    /// the surface, by up to the height of the tetrahedron on a flipped edge, through a sheet
-    /// nearer than that), the split surface is tried as without them. The flow shears the
-    /// kept triangles step after step; the flips let their edges follow the shear.
+    /// [`meniscus_mesh::flip::flip_edges`]). A collapse or a flip moves the surface (by up
+    /// to the height of the tetrahedron on a flipped edge) and can cross a sheet nearer than
+    /// that: where the acceptance refuses crossings, the refinement is redone sparing the
+    /// corners of the triangles that crossed, up to four times. The refined surface goes
+    /// through the volume stage and the acceptance checks first; when it is refused, or still
+    /// crossed itself, the split surface is tried as without them. The flow shears the kept
+    /// triangles step after step; the flips let their edges follow the shear.
     pub kept_flips: Option<FlipConfig>,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,

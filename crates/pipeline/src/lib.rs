@@ -14,6 +14,7 @@
 pub mod collision;
 pub mod config;
 pub mod flux;
+mod kept;
 pub mod measure;
 pub mod remesh;
 mod report;

@@ -9,8 +9,8 @@ use std::time::Instant;
 use glam::DVec3;
 use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
-use meniscus_mesh::collapse::{CollapseError, collapse_short_edges};
-use meniscus_mesh::flip::{FlipError, flip_edges};
+use meniscus_mesh::collapse::CollapseError;
+use meniscus_mesh::flip::FlipError;
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::{SplitError, split_long_edges};
 use meniscus_mesh::{MeshError, Openness, TriMesh};
@@ -23,6 +23,7 @@ use crate::config::{Acceptance, BelowGuardAngle, LastResort, RemeshRetry, SelfIn
 use crate::flux::{
     FluxError, StepSurfaces, TimeRule, step_volume_change, step_volume_change_and_defects,
 };
+use crate::kept::{KeptRefinement, Refined, refine_kept};
 use crate::remesh::{RemeshConfig, RemeshError, RemeshReport, remesh};
 use crate::report::{AttemptFailure, StageVolumes};
 use crate::sampling::{EdgeMetric, SamplingError, Sizing, adaptive_samples};
@@ -600,25 +601,18 @@ impl FrontTracker {
                                 .map_err(|error| TrackerError::Refine { step, error })?;
                             // The split surface coarsened where the flow crowded its
                             // vertices and flipped where it sheared its triangles, when
-                            // asked: the collapses and flips made.
-                            let mut refined = None;
-                            if let Some(collapses) = &retry.kept_collapses {
-                                let min_length =
-                                    config.edge_bounds.min_factor * self.reference_edge;
-                                let (mesh, report) =
-                                    collapse_short_edges(&split, min_length, max_length, collapses)
-                                        .map_err(|error| TrackerError::Collapse { step, error })?;
-                                refined = Some((mesh, Some(report), None));
-                            }
-                            if let Some(flips) = &retry.kept_flips {
-                                let (from, collapsed) = match refined.take() {
-                                    Some((mesh, collapsed, _)) => (mesh, collapsed),
-                                    None => (split.clone(), None),
-                                };
-                                let (mesh, report) = flip_edges(&from, flips)
-                                    .map_err(|error| TrackerError::Flip { step, error })?;
-                                refined = Some((mesh, collapsed, Some(report)));
-                            }
+                            // asked, without crossings of its own.
+                            let refined = refine_kept(
+                                &split,
+                                &KeptRefinement {
+                                    min_length: config.edge_bounds.min_factor * self.reference_edge,
+                                    max_length,
+                                    collapses: retry.kept_collapses.as_ref(),
+                                    flips: retry.kept_flips.as_ref(),
+                                    crossings: retry.accept.self_intersections,
+                                    step,
+                                },
+                            )?;
                             // In order: refined (when asked), with the volume stage; split
                             // only, with it (a collapse or a flip can cut through a thin
                             // sheet); split only, without it, when its offsets crossed a
@@ -629,8 +623,13 @@ impl FrontTracker {
                                 ..inputs
                             };
                             let mut candidates = Vec::with_capacity(2);
-                            if let Some((mesh, collapsed, flipped)) = refined {
-                                candidates.push((mesh, Some((collapsed, flipped))));
+                            if let Some(Refined {
+                                mesh,
+                                collapses,
+                                flips,
+                            }) = refined
+                            {
+                                candidates.push((mesh, Some((collapses, flips))));
                             }
                             if inputs.volume.is_some() {
                                 candidates.push((split.clone(), None));

@@ -1,0 +1,191 @@
+//! The refinement of a kept advected surface ([`crate::LastResort::KeepAdvected`]): its edges
+//! below the band collapsed and its sheared edges flipped, sparing the vertices around any
+//! crossing the refinement made.
+//!
+//! A collapse or a flip moves the surface a little (by up to a collapsed edge, or the height
+//! of the tetrahedron on a flipped one); on a sheet thinner than that, it can cross the other
+//! side. Where the acceptance refuses crossings, the refined surface is checked (exactly), the
+//! corners of its crossing and degenerate triangles are spared, and the refinement starts over
+//! from the split surface without touching them, up to [`MAX_SPARING_ROUNDS`] times. A spared
+//! vertex is named by its position, which neither filter changes; a position two vertices
+//! share spares both. The split surface moves no point of the advected one, so it needs no
+//! such check.
+
+use std::collections::HashSet;
+
+use meniscus_mesh::TriMesh;
+use meniscus_mesh::collapse::{CollapseConfig, CollapseReport, collapse_short_edges};
+use meniscus_mesh::flip::{FlipConfig, FlipReport, flip_edges};
+use meniscus_topology::self_intersections;
+
+use crate::TrackerError;
+use crate::config::SelfIntersectionCheck;
+
+/// Refinements after the first, each sparing the corners of the crossings the one before made.
+pub(crate) const MAX_SPARING_ROUNDS: usize = 4;
+
+/// What the refinement asks for.
+#[derive(Clone, Copy)]
+pub(crate) struct KeptRefinement<'a> {
+    /// Edges shorter than this are collapsed (with `collapses`).
+    pub min_length: f64,
+    /// No collapse lengthens an edge beyond this.
+    pub max_length: f64,
+    pub collapses: Option<&'a CollapseConfig>,
+    pub flips: Option<&'a FlipConfig>,
+    /// Whether the step refuses crossings (then the refinement must not make any).
+    pub crossings: SelfIntersectionCheck,
+    pub step: u64,
+}
+
+/// A refined kept surface.
+pub(crate) struct Refined {
+    pub mesh: TriMesh,
+    pub collapses: Option<CollapseReport>,
+    pub flips: Option<FlipReport>,
+}
+
+/// `split` refined as `refinement` asks: `None` when it asks for nothing, or when every
+/// round's refinement still crossed itself.
+pub(crate) fn refine_kept(
+    split: &TriMesh,
+    refinement: &KeptRefinement<'_>,
+) -> Result<Option<Refined>, TrackerError> {
+    if refinement.collapses.is_none() && refinement.flips.is_none() {
+        return Ok(None);
+    }
+    let step = refinement.step;
+    let mut spared_positions: HashSet<[u64; 3]> = HashSet::new();
+    for _ in 0..=MAX_SPARING_ROUNDS {
+        let mask = |mesh: &TriMesh| -> Option<Vec<bool>> {
+            (!spared_positions.is_empty()).then(|| {
+                mesh.positions()
+                    .iter()
+                    .map(|p| spared_positions.contains(&bits(*p)))
+                    .collect()
+            })
+        };
+        let (mut mesh, mut collapses, mut flips) = (split.clone(), None, None);
+        if let Some(config) = refinement.collapses {
+            let spared = mask(&mesh);
+            let (collapsed, report) = collapse_short_edges(
+                &mesh,
+                refinement.min_length,
+                refinement.max_length,
+                config,
+                spared.as_deref(),
+            )
+            .map_err(|error| TrackerError::Collapse { step, error })?;
+            (mesh, collapses) = (collapsed, Some(report));
+        }
+        if let Some(config) = refinement.flips {
+            let spared = mask(&mesh);
+            let (flipped, report) = flip_edges(&mesh, config, spared.as_deref())
+                .map_err(|error| TrackerError::Flip { step, error })?;
+            (mesh, flips) = (flipped, Some(report));
+        }
+        if refinement.crossings == SelfIntersectionCheck::Skip {
+            return Ok(Some(Refined {
+                mesh,
+                collapses,
+                flips,
+            }));
+        }
+        let found = self_intersections(&mesh);
+        if found.is_clean() {
+            return Ok(Some(Refined {
+                mesh,
+                collapses,
+                flips,
+            }));
+        }
+        let crossing = found
+            .pairs
+            .iter()
+            .flat_map(|&(s, t)| [s, t])
+            .chain(found.degenerate.iter().copied());
+        for t in crossing {
+            for v in mesh.triangles()[t as usize] {
+                spared_positions.insert(bits(mesh.positions()[v as usize]));
+            }
+        }
+    }
+    Ok(None)
+}
+
+fn bits(p: glam::DVec3) -> [u64; 3] {
+    p.to_array().map(f64::to_bits)
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+    use meniscus_mesh::generators::icosphere;
+    use meniscus_mesh::{Openness, TriMesh};
+    use meniscus_topology::self_intersections;
+
+    use super::{KeptRefinement, refine_kept};
+    use crate::config::SelfIntersectionCheck;
+    use meniscus_mesh::flip::FlipConfig;
+
+    /// A hollow stretched ball: an icosphere stretched five-fold along x, and inside it a
+    /// finer one stretched the same way and scaled by `1 - gap`, turned inside out. A flip
+    /// on a convex surface removes the tetrahedron on its edge: the outer surface's flips cut
+    /// deeper than a small gap, the inner one's (on shorter edges) less.
+    fn hollow_stretched_ball(gap: f64) -> TriMesh {
+        let stretched = |level: u32, scale: f64| {
+            let mut mesh = icosphere(DVec3::ZERO, scale, level);
+            for p in mesh.positions_mut() {
+                p.x *= 5.0;
+            }
+            mesh.into_parts()
+        };
+        let (mut positions, mut triangles) = stretched(16, 1.0);
+        let (inner, inner_triangles) = stretched(40, 1.0 - gap);
+        let n = positions.len() as u32;
+        positions.extend(inner);
+        triangles.extend(
+            inner_triangles
+                .iter()
+                .map(|&[a, b, c]| [a + n, c + n, b + n]),
+        );
+        let mesh = TriMesh::try_new(positions, triangles).expect("hollow ball");
+        assert!(self_intersections(&mesh).is_clean());
+        mesh
+    }
+
+    fn check(gap: f64, crossings: SelfIntersectionCheck) -> Option<(TriMesh, usize)> {
+        let mesh = hollow_stretched_ball(gap);
+        let flips = FlipConfig::default();
+        let refined = refine_kept(
+            &mesh,
+            &KeptRefinement {
+                min_length: 0.0,
+                max_length: 1.0,
+                collapses: None,
+                flips: Some(&flips),
+                crossings,
+                step: 1,
+            },
+        )
+        .expect("refine")?;
+        refined
+            .mesh
+            .validate(Openness::Closed)
+            .expect("closed manifold");
+        Some((refined.mesh, refined.flips.expect("flips").flips))
+    }
+
+    /// Unchecked, the outer sphere's flips cross the inner one; checked, the refinement
+    /// spares their corners and flips elsewhere only, without a crossing.
+    #[test]
+    fn flips_that_cross_a_near_sheet_are_spared() {
+        // Measured: 19,400 flips (both spheres), 3,504 crossing pairs; sparing, 11,300 flips.
+        let gap = 4e-3;
+        let (unchecked, all) = check(gap, SelfIntersectionCheck::Skip).expect("refined");
+        assert!(!self_intersections(&unchecked).is_clean());
+        let (checked, spared) = check(gap, SelfIntersectionCheck::Refuse).expect("refined");
+        assert!(self_intersections(&checked).is_clean());
+        assert!(0 < spared && spared < all, "{spared} of {all}");
+    }
+}
