@@ -123,6 +123,10 @@ pub struct MetricsRow {
     /// ([`meniscus_pipeline::RemeshRetry::kept_flips`]; 0 otherwise).
     #[serde(default)]
     pub kept_flips: usize,
+    /// Smoothing moves of the kept advected surface
+    /// ([`meniscus_pipeline::RemeshRetry::kept_smoothing`]; 0 otherwise).
+    #[serde(default)]
+    pub kept_smoothing_moves: usize,
 }
 
 const CSV_HEADER: &str = "step,time,vertices,triangles,volume,volume_change_pct,area,min_angle_deg,\
@@ -130,7 +134,7 @@ mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
 t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
 remeshed_mean_radius_ratio,guard_rounds,min_size_factor,retries,anisotropy_factor,t_acceptance,t_retried,\
-kept_advected,held_vertices,kept_collapses,kept_flips";
+kept_advected,held_vertices,kept_collapses,kept_flips,kept_smoothing_moves";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -161,6 +165,7 @@ impl MetricsRow {
             held_vertices: 0,
             kept_collapses: 0,
             kept_flips: 0,
+            kept_smoothing_moves: 0,
         }
     }
 
@@ -211,6 +216,7 @@ impl MetricsRow {
                 .map_or(0, |h| h.held_vertices),
             kept_collapses: report.kept_collapses.map_or(0, |c| c.collapses),
             kept_flips: report.kept_flips.map_or(0, |f| f.flips),
+            kept_smoothing_moves: report.kept_smoothing.map_or(0, |s| s.moves),
         }
     }
 
@@ -219,7 +225,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{},{},{},{}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{},{},{},{},{}",
             self.step,
             self.time,
             self.vertices,
@@ -260,6 +266,7 @@ impl MetricsRow {
             self.held_vertices,
             self.kept_collapses,
             self.kept_flips,
+            self.kept_smoothing_moves,
         );
     }
 }

@@ -5,9 +5,9 @@
 //! surface and names the first offending element otherwise ([`MeshError`]). The submodules
 //! hold the connectivity ([`adjacency`]: edges, triangle neighbours, vertex one-rings), the
 //! global measures ([`measures`]: components, Euler characteristic, genus, volume, area), the
-//! quality metrics every report uses ([`quality`]), three mutating filters for advected
+//! quality metrics every report uses ([`quality`]), four mutating filters for advected
 //! surfaces ([`refine`]: long edges split; [`collapse`]: short edges collapsed; [`flip`]:
-//! edges flipped for larger angles), the shape
+//! edges flipped for larger angles; [`smooth`]: vertices moved along the surface), the shape
 //! generators of tests and fixtures ([`generators`]) and a deterministic random generator
 //! ([`rng`]).
 //!
@@ -23,6 +23,7 @@ pub mod measures;
 pub mod quality;
 pub mod refine;
 pub mod rng;
+pub mod smooth;
 mod trimesh;
 
 pub use adjacency::Adjacency;

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{sheared_torus, stretched_sphere};
+use common::{sheared_grid, sheared_torus, sorted_smallest_angles, stretched_sphere};
 use glam::DVec3;
 use meniscus_mesh::flip::{FlipConfig, FlipError, FlipReport, flip_edges};
 use meniscus_mesh::quality::{angles_deg, smallest_angle_deg};
@@ -38,41 +38,6 @@ fn check(mesh: &TriMesh, config: &FlipConfig) -> (TriMesh, FlipReport) {
         assert_eq!(after.component_count, before.component_count);
     }
     (flipped, report)
-}
-
-/// Each triangle's smallest angle, in degrees, ascending.
-fn sorted_smallest_angles(mesh: &TriMesh) -> Vec<f64> {
-    let mut angles: Vec<f64> = (0..mesh.triangle_count())
-        .map(|t| {
-            angles_deg(mesh.triangle_corners(t))
-                .into_iter()
-                .fold(f64::MAX, f64::min)
-        })
-        .collect();
-    angles.sort_by(f64::total_cmp);
-    angles
-}
-
-/// A flat `n × n` grid sheared along x by `shear` per row, each cell cut by its long
-/// diagonal (from `(i, j)` to `(i + 1, j + 1)`).
-fn sheared_grid(n: u32, shear: f64) -> TriMesh {
-    let positions = (0..=n)
-        .flat_map(|j| {
-            (0..=n).map(move |i| DVec3::new(f64::from(i) + shear * f64::from(j), f64::from(j), 0.0))
-        })
-        .collect();
-    let at = |i: u32, j: u32| j * (n + 1) + i;
-    let triangles = (0..n)
-        .flat_map(|j| {
-            (0..n).flat_map(move |i| {
-                [
-                    [at(i, j), at(i + 1, j), at(i + 1, j + 1)],
-                    [at(i, j), at(i + 1, j + 1), at(i, j + 1)],
-                ]
-            })
-        })
-        .collect();
-    TriMesh::new_unchecked(positions, triangles)
 }
 
 /// On a flat sheared grid every long diagonal gives way to the short one: one flip per cell,

@@ -3,6 +3,7 @@
 use meniscus_fields::Integrator;
 use meniscus_mesh::collapse::CollapseConfig;
 use meniscus_mesh::flip::FlipConfig;
+use meniscus_mesh::smooth::SmoothConfig;
 use meniscus_volume::VolumeConfig;
 use serde::{Deserialize, Serialize};
 
@@ -254,6 +255,13 @@ pub struct RemeshRetry {
     /// crossed itself, the split surface is tried as without them. The flow shears the kept
     /// triangles step after step; the flips let their edges follow the shear.
     pub kept_flips: Option<FlipConfig>,
+    /// With [`LastResort::KeepAdvected`], the tangential smoothing of the kept surface after
+    /// its flips (default `None`: none; see
+    /// [`meniscus_mesh::smooth::smooth_tangentially`]: each vertex moves within its own
+    /// triangles where that raises their smallest angle). The flow skews triangles within
+    /// the edge band, where no split, collapse or flip helps. Checked and refused like the
+    /// flips.
+    pub kept_smoothing: Option<SmoothConfig>,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,
 }
@@ -268,9 +276,10 @@ pub enum LastResort {
     /// the flow), its edges longer than the band's upper bound (`edge_bounds.max_factor`
     /// times the reference edge) split at their midpoints
     /// ([`meniscus_mesh::refine::split_long_edges`], which moves no point of the surface),
-    /// and, when [`RemeshRetry::kept_collapses`] and [`RemeshRetry::kept_flips`] ask, its
-    /// short edges collapsed and its nearly flat edges flipped where that raises the smallest
-    /// angle (the split-only surface is tried when that one is refused), after the same volume stage (its own vertices as the seeds) and the same
+    /// and, when [`RemeshRetry::kept_collapses`], [`RemeshRetry::kept_flips`] and
+    /// [`RemeshRetry::kept_smoothing`] ask, its short edges collapsed, its nearly flat edges
+    /// flipped and its vertices moved along it where that raises the smallest angle (the
+    /// split-only surface is tried when that one is refused), after the same volume stage (its own vertices as the seeds) and the same
     /// acceptance checks. When the stage's offsets make it cross itself even with the crossing
     /// vertices held, it is kept without the stage (its report then has no
     /// `volume_optimisation`); the step fails only if that surface is refused too (it is
@@ -295,6 +304,7 @@ impl Default for RemeshRetry {
             max_retries_after_kept: None,
             kept_collapses: None,
             kept_flips: None,
+            kept_smoothing: None,
             accept: Acceptance::default(),
         }
     }

@@ -1,14 +1,14 @@
 //! The refinement of a kept advected surface ([`crate::LastResort::KeepAdvected`]): its edges
-//! below the band collapsed and its sheared edges flipped, sparing the vertices around any
-//! crossing the refinement made.
+//! below the band collapsed, its sheared edges flipped and its vertices smoothed along it,
+//! sparing the vertices around any crossing the refinement made.
 //!
-//! A collapse or a flip moves the surface a little (by up to a collapsed edge, or the height
-//! of the tetrahedron on a flipped one); on a sheet thinner than that, it can cross the other
-//! side. Where the acceptance refuses crossings, the refined surface is checked (exactly), the
+//! A collapse, a flip or a smoothing move changes the surface a little (by up to a collapsed
+//! edge, or the height of the tetrahedron on a flipped one); on a sheet thinner than that, it
+//! can cross the other side. Where the acceptance refuses crossings, the refined surface is checked (exactly), the
 //! corners of its crossing and degenerate triangles are spared, and the refinement starts over
 //! from the split surface without touching them, up to [`MAX_SPARING_ROUNDS`] times. A spared
-//! vertex is named by its position, which neither filter changes; a position two vertices
-//! share spares both. The split surface moves no point of the advected one, so it needs no
+//! vertex is named by its position before the smoothing (which keeps the vertices' indices),
+//! which neither collapses nor flips change; a position two vertices share spares both. The split surface moves no point of the advected one, so it needs no
 //! such check.
 
 use std::collections::HashSet;
@@ -16,6 +16,7 @@ use std::collections::HashSet;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::collapse::{CollapseConfig, CollapseReport, collapse_short_edges};
 use meniscus_mesh::flip::{FlipConfig, FlipReport, flip_edges};
+use meniscus_mesh::smooth::{SmoothConfig, SmoothReport, smooth_tangentially};
 use meniscus_topology::self_intersections;
 
 use crate::TrackerError;
@@ -33,6 +34,7 @@ pub(crate) struct KeptRefinement<'a> {
     pub max_length: f64,
     pub collapses: Option<&'a CollapseConfig>,
     pub flips: Option<&'a FlipConfig>,
+    pub smoothing: Option<&'a SmoothConfig>,
     /// Whether the step refuses crossings (then the refinement must not make any).
     pub crossings: SelfIntersectionCheck,
     pub step: u64,
@@ -43,6 +45,7 @@ pub(crate) struct Refined {
     pub mesh: TriMesh,
     pub collapses: Option<CollapseReport>,
     pub flips: Option<FlipReport>,
+    pub smoothing: Option<SmoothReport>,
 }
 
 /// `split` refined as `refinement` asks: `None` when it asks for nothing, or when every
@@ -51,7 +54,10 @@ pub(crate) fn refine_kept(
     split: &TriMesh,
     refinement: &KeptRefinement<'_>,
 ) -> Result<Option<Refined>, TrackerError> {
-    if refinement.collapses.is_none() && refinement.flips.is_none() {
+    if refinement.collapses.is_none()
+        && refinement.flips.is_none()
+        && refinement.smoothing.is_none()
+    {
         return Ok(None);
     }
     let step = refinement.step;
@@ -65,7 +71,7 @@ pub(crate) fn refine_kept(
                     .collect()
             })
         };
-        let (mut mesh, mut collapses, mut flips) = (split.clone(), None, None);
+        let (mut mesh, mut collapses, mut flips, mut smoothing) = (split.clone(), None, None, None);
         if let Some(config) = refinement.collapses {
             let spared = mask(&mesh);
             let (collapsed, report) = collapse_short_edges(
@@ -84,21 +90,25 @@ pub(crate) fn refine_kept(
                 .map_err(|error| TrackerError::Flip { step, error })?;
             (mesh, flips) = (flipped, Some(report));
         }
-        if refinement.crossings == SelfIntersectionCheck::Skip {
+        let unsmoothed = mesh.positions().to_vec();
+        if let Some(config) = refinement.smoothing {
+            let spared = mask(&mesh);
+            let (smoothed, report) = smooth_tangentially(&mesh, config, spared.as_deref())
+                .map_err(|error| TrackerError::Smooth { step, error })?;
+            (mesh, smoothing) = (smoothed, Some(report));
+        }
+        let found = match refinement.crossings {
+            SelfIntersectionCheck::Skip => None,
+            SelfIntersectionCheck::Refuse => Some(self_intersections(&mesh)),
+        };
+        let Some(found) = found.filter(|f| !f.is_clean()) else {
             return Ok(Some(Refined {
                 mesh,
                 collapses,
                 flips,
+                smoothing,
             }));
-        }
-        let found = self_intersections(&mesh);
-        if found.is_clean() {
-            return Ok(Some(Refined {
-                mesh,
-                collapses,
-                flips,
-            }));
-        }
+        };
         let crossing = found
             .pairs
             .iter()
@@ -106,7 +116,7 @@ pub(crate) fn refine_kept(
             .chain(found.degenerate.iter().copied());
         for t in crossing {
             for v in mesh.triangles()[t as usize] {
-                spared_positions.insert(bits(mesh.positions()[v as usize]));
+                spared_positions.insert(bits(unsmoothed[v as usize]));
             }
         }
     }
@@ -164,6 +174,7 @@ mod tests {
                 max_length: 1.0,
                 collapses: None,
                 flips: Some(&flips),
+                smoothing: None,
                 crossings,
                 step: 1,
             },

@@ -5,6 +5,7 @@ use meniscus_cvt::Dimension;
 use meniscus_mesh::collapse::CollapseReport;
 use meniscus_mesh::flip::FlipReport;
 use meniscus_mesh::quality::QualityReport;
+use meniscus_mesh::smooth::SmoothReport;
 use meniscus_volume::VolumeReport;
 use serde::{Deserialize, Serialize};
 
@@ -131,6 +132,9 @@ pub struct StepReport {
     /// The edge flips of the kept advected surface, when it was kept flipped
     /// ([`crate::config::RemeshRetry::kept_flips`]).
     pub kept_flips: Option<FlipReport>,
+    /// The smoothing of the kept advected surface, when it was kept smoothed
+    /// ([`crate::config::RemeshRetry::kept_smoothing`]).
+    pub kept_smoothing: Option<SmoothReport>,
     /// What the collision hold did to the advected surface, when configured
     /// ([`crate::TrackerConfig::collision_hold`]).
     pub collision_hold: Option<HoldReport>,

@@ -13,6 +13,7 @@ use meniscus_mesh::collapse::CollapseError;
 use meniscus_mesh::flip::FlipError;
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::{SplitError, split_long_edges};
+use meniscus_mesh::smooth::SmoothError;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_topology::{IntersectionReport, self_intersections};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
@@ -127,6 +128,14 @@ pub enum TrackerError {
         error: CollapseError,
     },
     /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
+    /// vertices smoothed during step `step`.
+    Smooth {
+        /// The step being taken.
+        step: u64,
+        /// Why.
+        error: SmoothError,
+    },
+    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
     /// edges flipped during step `step`.
     Flip {
         /// The step being taken.
@@ -229,6 +238,9 @@ impl fmt::Display for TrackerError {
                     f,
                     "step {step}: collapsing the advected surface's short edges: {error}"
                 )
+            }
+            TrackerError::Smooth { step, error } => {
+                write!(f, "step {step}: smoothing the advected surface: {error}")
             }
             TrackerError::Flip { step, error } => {
                 write!(
@@ -455,6 +467,7 @@ impl FrontTracker {
         let mut kept_advected = false;
         let mut kept_collapses = None;
         let mut kept_flips = None;
+        let mut kept_smoothing = None;
         let (next, kept) = match &self.config.remeshing {
             None => (advected, None),
             Some(config) => {
@@ -609,6 +622,7 @@ impl FrontTracker {
                                     max_length,
                                     collapses: retry.kept_collapses.as_ref(),
                                     flips: retry.kept_flips.as_ref(),
+                                    smoothing: retry.kept_smoothing.as_ref(),
                                     crossings: retry.accept.self_intersections,
                                     step,
                                 },
@@ -627,9 +641,10 @@ impl FrontTracker {
                                 mesh,
                                 collapses,
                                 flips,
+                                smoothing,
                             }) = refined
                             {
-                                candidates.push((mesh, Some((collapses, flips))));
+                                candidates.push((mesh, Some((collapses, flips, smoothing))));
                             }
                             if inputs.volume.is_some() {
                                 candidates.push((split.clone(), None));
@@ -639,8 +654,8 @@ impl FrontTracker {
                                 // A collapsed surface has fewer vertices: they are its seeds.
                                 let seeds = mesh.positions().to_vec();
                                 if let Ok(accepted) = finish_attempt(&inputs, None, mesh, &seeds)? {
-                                    if let Some((collapsed, flipped)) = refinement {
-                                        (kept_collapses, kept_flips) = (collapsed, flipped);
+                                    if let Some(reports) = refinement {
+                                        (kept_collapses, kept_flips, kept_smoothing) = reports;
                                     }
                                     kept = Some(accepted);
                                     break;
@@ -720,6 +735,7 @@ impl FrontTracker {
             kept_advected,
             kept_collapses,
             kept_flips,
+            kept_smoothing,
             collision_hold,
             timings,
         };
@@ -1085,7 +1101,20 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
                 "remeshing.retry.kept_flips.max_normal_angle_deg",
                 retry.kept_flips.map(|f| f.max_normal_angle_deg),
             ),
+            (
+                "remeshing.retry.kept_smoothing.max_normal_angle_deg",
+                retry.kept_smoothing.map(|s| s.max_normal_angle_deg),
+            ),
         ];
+        if retry
+            .kept_smoothing
+            .is_some_and(|s| !(s.step > 0.0 && s.step <= 1.0))
+        {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.retry.kept_smoothing.step",
+                expected: "in (0, 1]",
+            });
+        }
         for (field, bound) in normal_bounds {
             if bound.is_some_and(|b| !(0.0..90.0).contains(&b)) {
                 return Err(TrackerError::InvalidConfig {

@@ -6,6 +6,7 @@ use meniscus_fields::{RigidRotationConfig, RigidRotationField, StrainConfig, Str
 use meniscus_mesh::collapse::CollapseConfig;
 use meniscus_mesh::flip::FlipConfig;
 use meniscus_mesh::generators::icosphere;
+use meniscus_mesh::smooth::SmoothConfig;
 use meniscus_mesh::{Adjacency, TriMesh};
 use meniscus_pipeline::{
     AttemptFailure, BelowGuardAngle, EdgeBounds, EdgeMetric, FrontTracker, LastResort,
@@ -352,6 +353,18 @@ fn the_kept_advected_surface_has_its_sheared_edges_flipped() {
     assert!(report.quality.min_angle_deg >= split_report.quality.min_angle_deg);
     // Measured: 2,172 flips, mean radius ratio 0.45 -> 0.61, smallest angle 0.31 -> 0.43 deg.
     assert!(report.quality.mean_radius_ratio > split_report.quality.mean_radius_ratio);
+
+    // Smoothed after the flips: better still, with the same vertex count.
+    let (smoothed, smoothed_report) = kept_pancake(&field, |r| {
+        r.kept_flips = Some(FlipConfig::default());
+        r.kept_smoothing = Some(SmoothConfig::default());
+    });
+    let moves = smoothed_report.kept_smoothing.expect("kept smoothed").moves;
+    assert!(moves > 0);
+    assert_eq!(smoothed.vertex_count(), split.vertex_count());
+    assert!(smoothed_report.quality.min_angle_deg >= report.quality.min_angle_deg);
+    assert!(smoothed_report.quality.mean_radius_ratio > report.quality.mean_radius_ratio);
+    // Measured: 5,219 moves, mean radius ratio 0.68, smallest angle 0.48 deg.
 }
 
 /// With `kept_collapses`, the pancake compressed e-fold along x keeps fewer vertices: its
@@ -514,6 +527,15 @@ fn retry_settings_are_checked_and_read_from_ron() {
             })
         }),
         "remeshing.retry.kept_collapses.max_normal_angle_deg"
+    );
+    assert_eq!(
+        invalid(|r| {
+            r.retry.kept_smoothing = Some(SmoothConfig {
+                step: 0.0,
+                ..SmoothConfig::default()
+            })
+        }),
+        "remeshing.retry.kept_smoothing.step"
     );
     for angle in [61.0, -1.0, f64::NAN] {
         let field = match FrontTracker::new(

@@ -6,6 +6,7 @@
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
+use meniscus_mesh::quality::angles_deg;
 
 /// Positions and triangles, before any check.
 pub type Soup = (Vec<DVec3>, Vec<[u32; 3]>);
@@ -90,4 +91,39 @@ pub fn sheared_torus() -> TriMesh {
         p.z += 2.0 * p.x;
     }
     mesh
+}
+
+/// A flat `n × n` grid sheared along x by `shear` per row, each cell cut by its long
+/// diagonal (from `(i, j)` to `(i + 1, j + 1)`).
+pub fn sheared_grid(n: u32, shear: f64) -> TriMesh {
+    let positions = (0..=n)
+        .flat_map(|j| {
+            (0..=n).map(move |i| DVec3::new(f64::from(i) + shear * f64::from(j), f64::from(j), 0.0))
+        })
+        .collect();
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    let triangles = (0..n)
+        .flat_map(|j| {
+            (0..n).flat_map(move |i| {
+                [
+                    [at(i, j), at(i + 1, j), at(i + 1, j + 1)],
+                    [at(i, j), at(i + 1, j + 1), at(i, j + 1)],
+                ]
+            })
+        })
+        .collect();
+    TriMesh::new_unchecked(positions, triangles)
+}
+
+/// Each triangle's smallest angle, in degrees, ascending.
+pub fn sorted_smallest_angles(mesh: &TriMesh) -> Vec<f64> {
+    let mut angles: Vec<f64> = (0..mesh.triangle_count())
+        .map(|t| {
+            angles_deg(mesh.triangle_corners(t))
+                .into_iter()
+                .fold(f64::MAX, f64::min)
+        })
+        .collect();
+    angles.sort_by(f64::total_cmp);
+    angles
 }
