@@ -18,12 +18,11 @@
 //! grows beyond the upper bound (so that splitting would not undo it). Every collapse
 //! removes a vertex, so the passes end; [`MAX_PASSES`] bounds them all the same.
 
-use std::fmt;
-
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::{Adjacency, MeshError, TriMesh};
+use crate::filter::{FilterError, check_spared, normal_bound_cos};
+use crate::{Adjacency, TriMesh};
 
 /// Passes at most (each visits the edges still shorter than the bound, shortest first).
 const MAX_PASSES: usize = 16;
@@ -54,64 +53,6 @@ pub struct CollapseReport {
     pub passes: usize,
 }
 
-/// Why [`collapse_short_edges`] could not coarsen a mesh.
-#[derive(Clone, Debug, PartialEq)]
-pub enum CollapseError {
-    /// The lengths are not finite with `0 <= min_length < max_length`.
-    InvalidLengths {
-        /// The lower bound given.
-        min_length: f64,
-        /// The upper bound given.
-        max_length: f64,
-    },
-    /// The normal angle bound is not a finite number in `[0, 90)` degrees.
-    InvalidNormalAngle {
-        /// The bound given.
-        value: f64,
-    },
-    /// The spared-vertex mask does not have one entry per vertex.
-    SparedLength {
-        /// Entries given.
-        given: usize,
-        /// Vertices of the mesh.
-        vertices: usize,
-    },
-    /// The mesh is not closed, oriented and manifold.
-    Mesh(MeshError),
-}
-
-impl fmt::Display for CollapseError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            CollapseError::InvalidLengths {
-                min_length,
-                max_length,
-            } => write!(
-                f,
-                "the edge length bounds {min_length} and {max_length} are not finite with \
-                 0 <= min < max"
-            ),
-            CollapseError::InvalidNormalAngle { value } => write!(
-                f,
-                "the normal angle bound {value} deg is not a finite angle in [0, 90)"
-            ),
-            CollapseError::SparedLength { given, vertices } => write!(
-                f,
-                "the spared-vertex mask has {given} entries for {vertices} vertices"
-            ),
-            CollapseError::Mesh(error) => write!(f, "{error}"),
-        }
-    }
-}
-
-impl std::error::Error for CollapseError {}
-
-impl From<MeshError> for CollapseError {
-    fn from(error: MeshError) -> Self {
-        CollapseError::Mesh(error)
-    }
-}
-
 /// `mesh` with its edges shorter than `min_length` collapsed where the module doc allows,
 /// shortest first, pass after pass until a pass collapses none (or after [`MAX_PASSES`]).
 /// Of an edge's two ends the one removed is the one whose moving triangles turn least (the
@@ -127,27 +68,17 @@ pub fn collapse_short_edges(
     max_length: f64,
     config: &CollapseConfig,
     spared: Option<&[bool]>,
-) -> Result<(TriMesh, CollapseReport), CollapseError> {
+) -> Result<(TriMesh, CollapseReport), FilterError> {
     if !(min_length >= 0.0 && min_length < max_length && max_length.is_finite()) {
-        return Err(CollapseError::InvalidLengths {
+        return Err(FilterError::InvalidLengths {
             min_length,
             max_length,
         });
     }
-    let bound = config.max_normal_angle_deg;
-    if !(bound.is_finite() && (0.0..90.0).contains(&bound)) {
-        return Err(CollapseError::InvalidNormalAngle { value: bound });
-    }
-    if let Some(mask) = spared
-        && mask.len() != mesh.vertex_count()
-    {
-        return Err(CollapseError::SparedLength {
-            given: mask.len(),
-            vertices: mesh.vertex_count(),
-        });
-    }
+    let min_cos = normal_bound_cos(config.max_normal_angle_deg)?;
+    check_spared(spared, mesh.vertex_count())?;
     mesh.validate(crate::Openness::Closed)?;
-    let mut state = Collapsing::new(mesh, bound.to_radians().cos(), max_length, spared);
+    let mut state = Collapsing::new(mesh, min_cos, max_length, spared);
     let mut report = CollapseReport::default();
     while report.passes < MAX_PASSES {
         report.passes += 1;

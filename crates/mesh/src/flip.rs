@@ -15,13 +15,13 @@
 //! [`MAX_PASSES`] bounds them all the same.
 
 use std::collections::HashSet;
-use std::fmt;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::filter::{FilterError, check_spared, normal_bound_cos};
 use crate::quality::angles_deg;
-use crate::{Adjacency, MeshError, TriMesh};
+use crate::{Adjacency, TriMesh};
 
 /// Passes at most (each flips every edge it may whose triangles no other flip of the pass
 /// touched).
@@ -58,49 +58,6 @@ pub struct FlipReport {
     pub passes: usize,
 }
 
-/// Why [`flip_edges`] could not flip a mesh's edges.
-#[derive(Clone, Debug, PartialEq)]
-pub enum FlipError {
-    /// The normal angle bound is not a finite number in `[0, 90)` degrees.
-    InvalidNormalAngle {
-        /// The bound given.
-        value: f64,
-    },
-    /// The spared-vertex mask does not have one entry per vertex.
-    SparedLength {
-        /// Entries given.
-        given: usize,
-        /// Vertices of the mesh.
-        vertices: usize,
-    },
-    /// The mesh has no edge adjacency.
-    Mesh(MeshError),
-}
-
-impl fmt::Display for FlipError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            FlipError::InvalidNormalAngle { value } => write!(
-                f,
-                "the normal angle bound {value} deg is not a finite angle in [0, 90)"
-            ),
-            FlipError::SparedLength { given, vertices } => write!(
-                f,
-                "the spared-vertex mask has {given} entries for {vertices} vertices"
-            ),
-            FlipError::Mesh(error) => write!(f, "{error}"),
-        }
-    }
-}
-
-impl std::error::Error for FlipError {}
-
-impl From<MeshError> for FlipError {
-    fn from(error: MeshError) -> Self {
-        FlipError::Mesh(error)
-    }
-}
-
 /// `mesh` with its edges flipped (see the module doc) until no flip raises the smallest
 /// angle, or after [`MAX_PASSES`] passes. Within a pass the edges are visited in index
 /// order, and an edge is flipped only if neither of its triangles was flipped already in the
@@ -114,21 +71,10 @@ pub fn flip_edges(
     mesh: &TriMesh,
     config: &FlipConfig,
     spared: Option<&[bool]>,
-) -> Result<(TriMesh, FlipReport), FlipError> {
-    let bound = config.max_normal_angle_deg;
-    if !(bound.is_finite() && (0.0..90.0).contains(&bound)) {
-        return Err(FlipError::InvalidNormalAngle { value: bound });
-    }
-    if let Some(mask) = spared
-        && mask.len() != mesh.vertex_count()
-    {
-        return Err(FlipError::SparedLength {
-            given: mask.len(),
-            vertices: mesh.vertex_count(),
-        });
-    }
+) -> Result<(TriMesh, FlipReport), FilterError> {
+    let min_cos = normal_bound_cos(config.max_normal_angle_deg)?;
+    check_spared(spared, mesh.vertex_count())?;
     let is_spared = |v: u32| spared.is_some_and(|mask| mask[v as usize]);
-    let min_cos = bound.to_radians().cos();
     let (mut positions, mut triangles) = mesh.clone().into_parts();
     let mut report = FlipReport::default();
     let mut created: HashSet<[u32; 2]> = HashSet::new();

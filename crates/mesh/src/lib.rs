@@ -7,7 +7,8 @@
 //! global measures ([`measures`]: components, Euler characteristic, genus, volume, area), the
 //! quality metrics every report uses ([`quality`]), four mutating filters for advected
 //! surfaces ([`refine`]: long edges split; [`collapse`]: short edges collapsed; [`flip`]:
-//! edges flipped for larger angles; [`smooth`]: vertices moved along the surface), the shape
+//! edges flipped for larger angles; [`smooth`]: vertices moved along the surface; one error
+//! type for all four, [`filter::FilterError`]), the shape
 //! generators of tests and fixtures ([`generators`]) and a deterministic random generator
 //! ([`rng`]).
 //!
@@ -17,6 +18,7 @@ pub mod adjacency;
 mod closest;
 pub mod collapse;
 mod error;
+pub mod filter;
 pub mod flip;
 pub mod generators;
 pub mod measures;

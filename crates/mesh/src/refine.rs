@@ -7,8 +7,7 @@
 //! stretched and that are advected further as they are: the new vertices follow the flow, so
 //! the piecewise-linear surface keeps the resolution the bound asks for.
 
-use std::fmt;
-
+use crate::filter::FilterError;
 use crate::{Adjacency, MeshError, TriMesh};
 
 /// Passes at most: each halves the longest edges, so this bounds the ratio of the longest
@@ -24,38 +23,6 @@ pub struct SplitReport {
     pub passes: usize,
 }
 
-/// Why [`split_long_edges`] could not refine a mesh.
-#[derive(Clone, Debug, PartialEq)]
-pub enum SplitError {
-    /// The length bound is not a positive finite number.
-    InvalidMaxLength {
-        /// The bound given.
-        value: f64,
-    },
-    /// The mesh has no edge adjacency (or grew past the `u32` index range).
-    Mesh(MeshError),
-}
-
-impl fmt::Display for SplitError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SplitError::InvalidMaxLength { value } => write!(
-                f,
-                "the edge length bound {value} is not a positive finite number"
-            ),
-            SplitError::Mesh(error) => write!(f, "{error}"),
-        }
-    }
-}
-
-impl std::error::Error for SplitError {}
-
-impl From<MeshError> for SplitError {
-    fn from(error: MeshError) -> Self {
-        SplitError::Mesh(error)
-    }
-}
-
 /// `mesh` with every edge longer than `max_length` split at its midpoint, repeatedly, until
 /// every edge is at most `max_length` long (or after [`MAX_PASSES`] passes, each halving the
 /// longest edges). Within a pass the edges are split longest first, each only if neither of
@@ -65,9 +32,9 @@ impl From<MeshError> for SplitError {
 pub fn split_long_edges(
     mesh: &TriMesh,
     max_length: f64,
-) -> Result<(TriMesh, SplitReport), SplitError> {
+) -> Result<(TriMesh, SplitReport), FilterError> {
     if !(max_length.is_finite() && max_length > 0.0) {
-        return Err(SplitError::InvalidMaxLength { value: max_length });
+        return Err(FilterError::InvalidMaxLength { value: max_length });
     }
     let (mut positions, mut triangles) = mesh.clone().into_parts();
     let mut report = SplitReport::default();

@@ -16,13 +16,12 @@
 //! The vertices are visited in index order, each move seeing the ones before (Gauss–Seidel),
 //! so the result depends on the input alone.
 
-use std::fmt;
-
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::filter::{FilterError, check_spared, normal_bound_cos};
 use crate::quality::angles_deg;
-use crate::{Adjacency, MeshError, TriMesh, closest_on_triangle};
+use crate::{Adjacency, TriMesh, closest_on_triangle};
 
 /// Relative margin by which a move must raise its one-ring's smallest angle.
 const ANGLE_GAIN_MARGIN: f64 = 1e-9;
@@ -59,57 +58,6 @@ pub struct SmoothReport {
     pub sweeps: usize,
 }
 
-/// Why [`smooth_tangentially`] could not smooth a mesh.
-#[derive(Clone, Debug, PartialEq)]
-pub enum SmoothError {
-    /// The step is not in `(0, 1]`.
-    InvalidStep {
-        /// The step given.
-        value: f64,
-    },
-    /// The normal angle bound is not a finite number in `[0, 90)` degrees.
-    InvalidNormalAngle {
-        /// The bound given.
-        value: f64,
-    },
-    /// The spared-vertex mask does not have one entry per vertex.
-    SparedLength {
-        /// Entries given.
-        given: usize,
-        /// Vertices of the mesh.
-        vertices: usize,
-    },
-    /// The mesh has no edge adjacency.
-    Mesh(MeshError),
-}
-
-impl fmt::Display for SmoothError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SmoothError::InvalidStep { value } => {
-                write!(f, "the smoothing step {value} is not in (0, 1]")
-            }
-            SmoothError::InvalidNormalAngle { value } => write!(
-                f,
-                "the normal angle bound {value} deg is not a finite angle in [0, 90)"
-            ),
-            SmoothError::SparedLength { given, vertices } => write!(
-                f,
-                "the spared-vertex mask has {given} entries for {vertices} vertices"
-            ),
-            SmoothError::Mesh(error) => write!(f, "{error}"),
-        }
-    }
-}
-
-impl std::error::Error for SmoothError {}
-
-impl From<MeshError> for SmoothError {
-    fn from(error: MeshError) -> Self {
-        SmoothError::Mesh(error)
-    }
-}
-
 /// `mesh` with its vertices moved as the module doc says, for up to `config.sweeps` sweeps;
 /// the vertices of `spared` (`true` for spared; `None` spares none) and boundary vertices stay.
 /// The triangles stay as they are. Fails when the step or the bound is out of range, when
@@ -119,23 +67,12 @@ pub fn smooth_tangentially(
     mesh: &TriMesh,
     config: &SmoothConfig,
     spared: Option<&[bool]>,
-) -> Result<(TriMesh, SmoothReport), SmoothError> {
+) -> Result<(TriMesh, SmoothReport), FilterError> {
     if !(config.step > 0.0 && config.step <= 1.0) {
-        return Err(SmoothError::InvalidStep { value: config.step });
+        return Err(FilterError::InvalidStep { value: config.step });
     }
-    let bound = config.max_normal_angle_deg;
-    if !(bound.is_finite() && (0.0..90.0).contains(&bound)) {
-        return Err(SmoothError::InvalidNormalAngle { value: bound });
-    }
-    if let Some(mask) = spared
-        && mask.len() != mesh.vertex_count()
-    {
-        return Err(SmoothError::SparedLength {
-            given: mask.len(),
-            vertices: mesh.vertex_count(),
-        });
-    }
-    let min_cos = bound.to_radians().cos();
+    let min_cos = normal_bound_cos(config.max_normal_angle_deg)?;
+    check_spared(spared, mesh.vertex_count())?;
     let adjacency = Adjacency::try_new(mesh)?;
     let triangles = mesh.triangles();
     let mut positions = mesh.positions().to_vec();

@@ -6,9 +6,8 @@ mod common;
 
 use common::{tetrahedron, without_triangles};
 use glam::DVec3;
-use meniscus_mesh::collapse::{
-    CollapseConfig, CollapseError, CollapseReport, collapse_short_edges,
-};
+use meniscus_mesh::collapse::{CollapseConfig, CollapseReport, collapse_short_edges};
+use meniscus_mesh::filter::FilterError;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_mesh::{Adjacency, Openness, SurfaceMeasures, TriMesh};
 
@@ -180,7 +179,7 @@ fn bad_bounds_and_open_meshes_are_refused() {
     ] {
         assert!(matches!(
             collapse_short_edges(&sphere, min, max, &config, None),
-            Err(CollapseError::InvalidLengths { .. })
+            Err(FilterError::InvalidLengths { .. })
         ));
     }
     for bound in [-1.0, 90.0, f64::NAN] {
@@ -194,16 +193,16 @@ fn bad_bounds_and_open_meshes_are_refused() {
                 },
                 None
             ),
-            Err(CollapseError::InvalidNormalAngle { .. })
+            Err(FilterError::InvalidNormalAngle { .. })
         ));
     }
     let open = without_triangles(&sphere, &[0]);
     assert!(matches!(
         collapse_short_edges(&open, 0.1, 1.0, &config, None),
-        Err(CollapseError::Mesh(_))
+        Err(FilterError::Mesh(_))
     ));
     assert!(matches!(
         collapse_short_edges(&sphere, 0.1, 1.0, &config, Some(&[true; 2])),
-        Err(CollapseError::SparedLength { given: 2, .. })
+        Err(FilterError::SparedLength { given: 2, .. })
     ));
 }

@@ -6,7 +6,8 @@ mod common;
 
 use common::{sheared_grid, sheared_torus, sorted_smallest_angles, stretched_sphere};
 use glam::DVec3;
-use meniscus_mesh::flip::{FlipConfig, FlipError, FlipReport, flip_edges};
+use meniscus_mesh::filter::FilterError;
+use meniscus_mesh::flip::{FlipConfig, FlipReport, flip_edges};
 use meniscus_mesh::quality::{angles_deg, smallest_angle_deg};
 use meniscus_mesh::{Openness, SurfaceMeasures, TriMesh};
 
@@ -108,18 +109,18 @@ fn bad_bounds_and_non_manifold_meshes_are_refused() {
                 },
                 None
             ),
-            Err(FlipError::InvalidNormalAngle { .. })
+            Err(FilterError::InvalidNormalAngle { .. })
         ));
     }
     assert!(matches!(
         flip_edges(&sphere, &FlipConfig::default(), Some(&[false; 3])),
-        Err(FlipError::SparedLength { given: 3, .. })
+        Err(FilterError::SparedLength { given: 3, .. })
     ));
     let positions = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::NEG_Y, DVec3::Z];
     let fan = TriMesh::new_unchecked(positions, vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
     assert!(matches!(
         flip_edges(&fan, &FlipConfig::default(), None),
-        Err(FlipError::Mesh(_))
+        Err(FilterError::Mesh(_))
     ));
 }
 

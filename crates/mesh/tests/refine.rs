@@ -5,7 +5,8 @@ mod common;
 
 use common::{sheared_torus, stretched_sphere};
 use glam::DVec3;
-use meniscus_mesh::refine::{SplitError, split_long_edges};
+use meniscus_mesh::filter::FilterError;
+use meniscus_mesh::refine::split_long_edges;
 use meniscus_mesh::{Adjacency, Openness, SurfaceMeasures, TriMesh, closest_on_triangle};
 
 fn longest_edge(mesh: &TriMesh) -> f64 {
@@ -88,7 +89,7 @@ fn bad_bounds_and_non_manifold_meshes_are_refused() {
     for bound in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         assert!(matches!(
             split_long_edges(&sphere, bound),
-            Err(SplitError::InvalidMaxLength { .. })
+            Err(FilterError::InvalidMaxLength { .. })
         ));
     }
     // Three triangles on one edge.
@@ -96,6 +97,6 @@ fn bad_bounds_and_non_manifold_meshes_are_refused() {
     let fan = TriMesh::new_unchecked(positions, vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
     assert!(matches!(
         split_long_edges(&fan, 0.1),
-        Err(SplitError::Mesh(_))
+        Err(FilterError::Mesh(_))
     ));
 }

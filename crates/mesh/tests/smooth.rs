@@ -5,10 +5,11 @@ mod common;
 
 use common::{sheared_grid, sorted_smallest_angles};
 use glam::DVec3;
+use meniscus_mesh::filter::FilterError;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::quality::smallest_angle_deg;
 use meniscus_mesh::rng::SplitMix64;
-use meniscus_mesh::smooth::{SmoothConfig, SmoothError, SmoothReport, smooth_tangentially};
+use meniscus_mesh::smooth::{SmoothConfig, SmoothReport, smooth_tangentially};
 use meniscus_mesh::{Adjacency, TriMesh};
 
 /// Smooths `mesh` and checks what must hold: the same triangles, the spared and boundary
@@ -134,7 +135,7 @@ fn bad_settings_are_refused() {
         };
         assert!(matches!(
             smooth_tangentially(&grid, &config, None),
-            Err(SmoothError::InvalidStep { .. })
+            Err(FilterError::InvalidStep { .. })
         ));
     }
     let config = SmoothConfig {
@@ -143,10 +144,10 @@ fn bad_settings_are_refused() {
     };
     assert!(matches!(
         smooth_tangentially(&grid, &config, None),
-        Err(SmoothError::InvalidNormalAngle { .. })
+        Err(FilterError::InvalidNormalAngle { .. })
     ));
     assert!(matches!(
         smooth_tangentially(&grid, &SmoothConfig::default(), Some(&[false])),
-        Err(SmoothError::SparedLength { given: 1, .. })
+        Err(FilterError::SparedLength { given: 1, .. })
     ));
 }

@@ -21,6 +21,7 @@ use meniscus_topology::self_intersections;
 
 use crate::TrackerError;
 use crate::config::SelfIntersectionCheck;
+use crate::tracker::KeptFilter;
 
 /// Refinements after the first, each sparing the corners of the crossings the one before made.
 pub(crate) const MAX_SPARING_ROUNDS: usize = 4;
@@ -81,20 +82,34 @@ pub(crate) fn refine_kept(
                 config,
                 spared.as_deref(),
             )
-            .map_err(|error| TrackerError::Collapse { step, error })?;
+            .map_err(|error| TrackerError::Refine {
+                step,
+                filter: KeptFilter::Collapse,
+                error,
+            })?;
             (mesh, collapses) = (collapsed, Some(report));
         }
         if let Some(config) = refinement.flips {
             let spared = mask(&mesh);
-            let (flipped, report) = flip_edges(&mesh, config, spared.as_deref())
-                .map_err(|error| TrackerError::Flip { step, error })?;
+            let (flipped, report) =
+                flip_edges(&mesh, config, spared.as_deref()).map_err(|error| {
+                    TrackerError::Refine {
+                        step,
+                        filter: KeptFilter::Flip,
+                        error,
+                    }
+                })?;
             (mesh, flips) = (flipped, Some(report));
         }
         let unsmoothed = mesh.positions().to_vec();
         if let Some(config) = refinement.smoothing {
             let spared = mask(&mesh);
             let (smoothed, report) = smooth_tangentially(&mesh, config, spared.as_deref())
-                .map_err(|error| TrackerError::Smooth { step, error })?;
+                .map_err(|error| TrackerError::Refine {
+                    step,
+                    filter: KeptFilter::Smooth,
+                    error,
+                })?;
             (mesh, smoothing) = (smoothed, Some(report));
         }
         let found = match refinement.crossings {

@@ -38,4 +38,4 @@ pub use sampling::{
     CurvatureSizing, EdgeBounds, EdgeMetric, Samples, SamplingError, SamplingReport, Sizing,
     SizingField, adaptive_samples,
 };
-pub use tracker::{Checkpoint, FrontTracker, TrackerError};
+pub use tracker::{Checkpoint, FrontTracker, KeptFilter, TrackerError};

@@ -9,11 +9,9 @@ use std::time::Instant;
 use glam::DVec3;
 use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
-use meniscus_mesh::collapse::CollapseError;
-use meniscus_mesh::flip::FlipError;
+use meniscus_mesh::filter::FilterError;
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
-use meniscus_mesh::refine::{SplitError, split_long_edges};
-use meniscus_mesh::smooth::SmoothError;
+use meniscus_mesh::refine::split_long_edges;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_topology::{IntersectionReport, self_intersections};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
@@ -111,37 +109,15 @@ pub enum TrackerError {
         /// Degenerate triangles left.
         degenerate: usize,
     },
-    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
-    /// long edges split during step `step`.
+    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not be
+    /// refined by `filter` during step `step`.
     Refine {
         /// The step being taken.
         step: u64,
+        /// The filter that failed.
+        filter: KeptFilter,
         /// Why.
-        error: SplitError,
-    },
-    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
-    /// short edges collapsed during step `step`.
-    Collapse {
-        /// The step being taken.
-        step: u64,
-        /// Why.
-        error: CollapseError,
-    },
-    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
-    /// vertices smoothed during step `step`.
-    Smooth {
-        /// The step being taken.
-        step: u64,
-        /// Why.
-        error: SmoothError,
-    },
-    /// The advected surface kept by [`crate::LastResort::KeepAdvected`] could not have its
-    /// edges flipped during step `step`.
-    Flip {
-        /// The step being taken.
-        step: u64,
-        /// Why.
-        error: FlipError,
+        error: FilterError,
     },
     /// Remeshing failed during step `step`.
     Remesh {
@@ -227,27 +203,14 @@ impl fmt::Display for TrackerError {
                 "step {step}: the advected surface still crosses itself after the collision \
                  hold ({pairs} crossing triangle pairs, {degenerate} degenerate triangles)"
             ),
-            TrackerError::Refine { step, error } => {
-                write!(
-                    f,
-                    "step {step}: splitting the advected surface's long edges: {error}"
-                )
-            }
-            TrackerError::Collapse { step, error } => {
-                write!(
-                    f,
-                    "step {step}: collapsing the advected surface's short edges: {error}"
-                )
-            }
-            TrackerError::Smooth { step, error } => {
-                write!(f, "step {step}: smoothing the advected surface: {error}")
-            }
-            TrackerError::Flip { step, error } => {
-                write!(
-                    f,
-                    "step {step}: flipping the advected surface's edges: {error}"
-                )
-            }
+            TrackerError::Refine {
+                step,
+                filter,
+                error,
+            } => write!(
+                f,
+                "step {step}: {filter} the kept advected surface: {error}"
+            ),
             TrackerError::Refused { step, failure } => write!(
                 f,
                 "step {step}: every remeshing attempt refused; the last for {failure}"
@@ -256,6 +219,30 @@ impl fmt::Display for TrackerError {
                 write!(f, "after step {step}: {error}")
             }
         }
+    }
+}
+
+/// The filters that refine a kept advected surface ([`TrackerError::Refine`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KeptFilter {
+    /// [`meniscus_mesh::refine::split_long_edges`].
+    Split,
+    /// [`meniscus_mesh::collapse::collapse_short_edges`].
+    Collapse,
+    /// [`meniscus_mesh::flip::flip_edges`].
+    Flip,
+    /// [`meniscus_mesh::smooth::smooth_tangentially`].
+    Smooth,
+}
+
+impl fmt::Display for KeptFilter {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            KeptFilter::Split => "splitting the long edges of",
+            KeptFilter::Collapse => "collapsing the short edges of",
+            KeptFilter::Flip => "flipping the edges of",
+            KeptFilter::Smooth => "smoothing",
+        })
     }
 }
 
@@ -610,8 +597,14 @@ impl FrontTracker {
                             // flow stretched them; the next step advects the midpoints), its
                             // vertices its own seeds.
                             let max_length = config.edge_bounds.max_factor * self.reference_edge;
-                            let (split, _) = split_long_edges(&advected, max_length)
-                                .map_err(|error| TrackerError::Refine { step, error })?;
+                            let (split, _) =
+                                split_long_edges(&advected, max_length).map_err(|error| {
+                                    TrackerError::Refine {
+                                        step,
+                                        filter: KeptFilter::Split,
+                                        error,
+                                    }
+                                })?;
                             // The split surface coarsened where the flow crowded its
                             // vertices and flipped where it sheared its triangles, when
                             // asked, without crossings of its own.
