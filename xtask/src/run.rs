@@ -134,7 +134,7 @@ mean_radius_ratio,min_radius_ratio,max_angle_deg,mean_min_angle_deg,step_seconds
 volume_advected,volume_remeshed,rvd_evaluations,seeds_inserted,t_advect,t_sampling,t_prepare,t_cvt,\
 t_conformation,t_dual,t_volume,t_measure,volume_target,flux_change,t_flux,remeshed_min_angle_deg,\
 remeshed_mean_radius_ratio,guard_rounds,min_size_factor,retries,anisotropy_factor,t_acceptance,t_retried,\
-kept_advected,held_vertices,kept_collapses,kept_flips,kept_smoothing_moves";
+kept_advected,held_vertices,kept_collapses,kept_flips,kept_smoothing_moves,t_keep";
 
 impl MetricsRow {
     fn initial(mesh: &TriMesh, time: f64) -> Self {
@@ -225,7 +225,7 @@ impl MetricsRow {
         let _ = writeln!(
             out,
             "{},{:.6},{},{},{:.12e},{:.6},{:.12e},{:.4},{:.6},{:.6},{:.4},{:.4},{:.6},{:.12e},{:.12e},{},{},\
-             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{},{},{},{},{}",
+             {:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.12e},{:.6e},{:.6},{:.4},{:.6},{},{:.4},{},{:.6},{:.6},{:.6},{},{},{},{},{},{:.6}",
             self.step,
             self.time,
             self.vertices,
@@ -267,6 +267,7 @@ impl MetricsRow {
             self.kept_collapses,
             self.kept_flips,
             self.kept_smoothing_moves,
+            self.timings.keep,
         );
     }
 }

@@ -563,7 +563,7 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
         );
         let _ = writeln!(
             md,
-            "| time per step (ms): advect, flux, sampling, prepare, CVT, conformation, dual, volume, measure, acceptance, retried attempts | {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2} |",
+            "| time per step (ms): advect, flux, sampling, prepare, CVT, conformation, dual, volume, measure, acceptance, retried attempts, keeping the advected surface | {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2}, {:.2} |",
             1e3 * mean(&|r| r.timings.advect),
             1e3 * mean(&|r| r.timings.flux),
             1e3 * mean(&|r| r.timings.sampling),
@@ -575,6 +575,7 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
             1e3 * mean(&|r| r.timings.measure),
             1e3 * mean(&|r| r.timings.acceptance),
             1e3 * mean(&|r| r.timings.retried),
+            1e3 * mean(&|r| r.timings.keep),
         );
         let retried_steps = o.rows.iter().filter(|r| r.retries > 0).count();
         let weakened = o

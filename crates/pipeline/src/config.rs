@@ -238,6 +238,15 @@ pub struct RemeshRetry {
     /// good (the curl-noise sheets' rims from step 153), every kept step otherwise pays all
     /// its attempts again, most of its time.
     pub max_retries_after_kept: Option<usize>,
+    /// With [`LastResort::KeepAdvected`], the longest run of steps without a remeshing
+    /// attempt once steps keep the advected surface (default `None`: every step attempts;
+    /// at least 1). After `n` steps in a row that kept it, a step attempts to remesh only when
+    /// `n` is a power of two below this or a multiple of it (1, 2, 4, 8, 16, 32, 48, … for
+    /// 16), and otherwise keeps the advected surface at once, with no attempt in its report.
+    /// Where the remeshing fails for good (the curl-noise sheets' rims from step 152), the
+    /// failing attempt is most of a kept step's time; the backoff still tries now and then,
+    /// so a surface the flow unfolds again is remeshed again.
+    pub attempt_backoff_after_kept: Option<u64>,
     /// With [`LastResort::KeepAdvected`], the collapses of the kept surface's edges shorter
     /// than the band's lower bound (`edge_bounds.min_factor` times the reference edge), made
     /// after its long edges are split (default `None`: none; see
@@ -302,6 +311,7 @@ impl Default for RemeshRetry {
             isotropic_fallback: Some(Sizing::default()),
             last_resort: LastResort::FailStep,
             max_retries_after_kept: None,
+            attempt_backoff_after_kept: None,
             kept_collapses: None,
             kept_flips: None,
             kept_smoothing: None,

@@ -44,6 +44,12 @@ pub struct PhaseTimings {
     /// Every phase of the failed remeshing attempts (sampling draw, remeshing, volume stage,
     /// acceptance checks), which the other phases leave out.
     pub retried: f64,
+    /// Keeping the advected surface ([`crate::config::LastResort::KeepAdvected`]): splitting
+    /// and refining it, and every phase of the kept candidates refused before the one kept
+    /// (whose volume stage and checks are counted as `volume` and `acceptance`). Absent in a
+    /// file: 0.
+    #[serde(default)]
+    pub keep: f64,
 }
 
 impl PhaseTimings {
@@ -60,6 +66,7 @@ impl PhaseTimings {
             + self.measure
             + self.acceptance
             + self.retried
+            + self.keep
     }
 }
 

@@ -9,16 +9,21 @@ use std::time::Instant;
 use glam::DVec3;
 use meniscus_cvt::{Density, Dimension};
 use meniscus_fields::{AdvectionError, VelocityField, advect};
+use meniscus_mesh::collapse::CollapseReport;
 use meniscus_mesh::filter::FilterError;
+use meniscus_mesh::flip::FlipReport;
 use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::split_long_edges;
+use meniscus_mesh::smooth::SmoothReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_topology::{IntersectionReport, self_intersections};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
 use serde::{Deserialize, Serialize};
 
 use crate::collision::hold_collisions;
-use crate::config::{Acceptance, BelowGuardAngle, LastResort, RemeshRetry, SelfIntersectionCheck};
+use crate::config::{
+    Acceptance, BelowGuardAngle, LastResort, RemeshRetry, RemeshingConfig, SelfIntersectionCheck,
+};
 use crate::flux::{
     FluxError, StepSurfaces, TimeRule, step_volume_change, step_volume_change_and_defects,
 };
@@ -264,7 +269,8 @@ pub struct Checkpoint {
     pub steps_taken: u64,
     /// How many of the last steps in a row kept the advected surface
     /// ([`crate::LastResort::KeepAdvected`]; 0 when the last step remeshed), for
-    /// [`crate::RemeshRetry::max_retries_after_kept`]. Absent in a file: 0.
+    /// [`crate::RemeshRetry::max_retries_after_kept`] and
+    /// [`crate::RemeshRetry::attempt_backoff_after_kept`]. Absent in a file: 0.
     #[serde(default)]
     pub kept_in_a_row: u64,
 }
@@ -457,7 +463,7 @@ impl FrontTracker {
         let mut kept_smoothing = None;
         let (next, kept) = match &self.config.remeshing {
             None => (advected, None),
-            Some(config) => {
+            Some(config) => 'remeshed: {
                 let started = Instant::now();
                 // After a step that kept the advected surface, fewer attempts when asked.
                 let retry = match config.retry.max_retries_after_kept {
@@ -467,6 +473,23 @@ impl FrontTracker {
                     },
                     _ => config.retry,
                 };
+                if !attempt_due(&retry, self.kept_in_a_row) {
+                    let inputs = AttemptInputs {
+                        advected: &advected,
+                        remesh: &config.remesh,
+                        volume: config.volume.as_ref(),
+                        defects: defects.as_deref(),
+                        flux_target,
+                        accept: &retry.accept,
+                        step,
+                    };
+                    let kept = keep_advected(&inputs, config, &retry, self.reference_edge)?;
+                    (kept_collapses, kept_flips, kept_smoothing) = kept.refinement;
+                    keep_timings(&mut timings, &kept.done);
+                    timings.keep = kept.seconds;
+                    kept_advected = true;
+                    break 'remeshed (kept.mesh, Some(kept.done));
+                }
                 // An anisotropic remeshing's seeds are spaced in its lifted space.
                 let metric = match config.remesh.cvt.dimension {
                     Dimension::Isotropic => EdgeMetric::Euclidean,
@@ -593,78 +616,12 @@ impl FrontTracker {
                             if retry.last_resort == LastResort::FailStep {
                                 return Err(error);
                             }
-                            // The advected surface, its edges beyond the band halved (the
-                            // flow stretched them; the next step advects the midpoints), its
-                            // vertices its own seeds.
-                            let max_length = config.edge_bounds.max_factor * self.reference_edge;
-                            let (split, _) =
-                                split_long_edges(&advected, max_length).map_err(|error| {
-                                    TrackerError::Refine {
-                                        step,
-                                        filter: KeptFilter::Split,
-                                        error,
-                                    }
-                                })?;
-                            // The split surface coarsened where the flow crowded its
-                            // vertices and flipped where it sheared its triangles, when
-                            // asked, without crossings of its own.
-                            let refined = refine_kept(
-                                &split,
-                                &KeptRefinement {
-                                    min_length: config.edge_bounds.min_factor * self.reference_edge,
-                                    max_length,
-                                    collapses: retry.kept_collapses.as_ref(),
-                                    flips: retry.kept_flips.as_ref(),
-                                    smoothing: retry.kept_smoothing.as_ref(),
-                                    crossings: retry.accept.self_intersections,
-                                    step,
-                                },
-                            )?;
-                            // In order: refined (when asked), with the volume stage; split
-                            // only, with it (a collapse or a flip can cut through a thin
-                            // sheet); split only, without it, when its offsets crossed a
-                            // sheet even with the crossing vertices held (the surface as the
-                            // flow left it).
-                            let bare = AttemptInputs {
-                                volume: None,
-                                ..inputs
-                            };
-                            let mut candidates = Vec::with_capacity(2);
-                            if let Some(Refined {
-                                mesh,
-                                collapses,
-                                flips,
-                                smoothing,
-                            }) = refined
-                            {
-                                candidates.push((mesh, Some((collapses, flips, smoothing))));
-                            }
-                            if inputs.volume.is_some() {
-                                candidates.push((split.clone(), None));
-                            }
-                            let mut kept = None;
-                            for (mesh, refinement) in candidates {
-                                // A collapsed surface has fewer vertices: they are its seeds.
-                                let seeds = mesh.positions().to_vec();
-                                if let Ok(accepted) = finish_attempt(&inputs, None, mesh, &seeds)? {
-                                    if let Some(reports) = refinement {
-                                        (kept_collapses, kept_flips, kept_smoothing) = reports;
-                                    }
-                                    kept = Some(accepted);
-                                    break;
-                                }
-                            }
-                            let (mesh, done) = match kept {
-                                Some(accepted) => accepted,
-                                None => {
-                                    let seeds = split.positions().to_vec();
-                                    finish_attempt(&bare, None, split, &seeds)?
-                                        .map_err(|(_, error)| error)?
-                                }
-                            };
-                            keep_timings(&mut timings, &done);
+                            let kept = keep_advected(&inputs, config, &retry, self.reference_edge)?;
+                            (kept_collapses, kept_flips, kept_smoothing) = kept.refinement;
+                            keep_timings(&mut timings, &kept.done);
+                            timings.keep = kept.seconds;
                             kept_advected = true;
-                            break (mesh, done);
+                            break (kept.mesh, kept.done);
                         };
                         retries.remove(best.report_index);
                         timings.retried -= best.seconds;
@@ -854,6 +811,110 @@ struct ShortAttempt {
     report_index: usize,
     /// Its wall time (counted as retried until it is kept).
     seconds: f64,
+}
+
+/// The advected surface a step keeps as its last resort ([`LastResort::KeepAdvected`]), with
+/// what its refinement did (all `None` when the split-only surface was kept).
+struct KeptSurface {
+    mesh: TriMesh,
+    /// Wall time before the kept candidate's own volume stage and checks: the split, the
+    /// refinement and the refused candidates.
+    seconds: f64,
+    done: KeptAttempt,
+    refinement: (
+        Option<CollapseReport>,
+        Option<FlipReport>,
+        Option<SmoothReport>,
+    ),
+}
+
+/// The advected surface of `inputs` kept: its edges beyond the band halved (the flow
+/// stretched them; the next step advects the midpoints), refined as `retry` asks, its
+/// vertices its own seeds, through the volume stage and the acceptance checks.
+fn keep_advected(
+    inputs: &AttemptInputs<'_>,
+    config: &RemeshingConfig,
+    retry: &RemeshRetry,
+    reference_edge: f64,
+) -> Result<KeptSurface, TrackerError> {
+    let step = inputs.step;
+    let started = Instant::now();
+    let max_length = config.edge_bounds.max_factor * reference_edge;
+    let (split, _) =
+        split_long_edges(inputs.advected, max_length).map_err(|error| TrackerError::Refine {
+            step,
+            filter: KeptFilter::Split,
+            error,
+        })?;
+    // The split surface coarsened where the flow crowded its vertices, flipped where it
+    // sheared its triangles and smoothed, when asked, without crossings of its own.
+    let refined = refine_kept(
+        &split,
+        &KeptRefinement {
+            min_length: config.edge_bounds.min_factor * reference_edge,
+            max_length,
+            collapses: retry.kept_collapses.as_ref(),
+            flips: retry.kept_flips.as_ref(),
+            smoothing: retry.kept_smoothing.as_ref(),
+            crossings: retry.accept.self_intersections,
+            step,
+        },
+    )?;
+    // In order: refined (when asked), with the volume stage; split only, with it (a
+    // collapse or a flip can cut through a thin sheet); split only, without it, when its
+    // offsets crossed a sheet even with the crossing vertices held (the surface as the flow
+    // left it).
+    let mut candidates = Vec::with_capacity(2);
+    if let Some(Refined {
+        mesh,
+        collapses,
+        flips,
+        smoothing,
+    }) = refined
+    {
+        candidates.push((mesh, (collapses, flips, smoothing)));
+    }
+    if inputs.volume.is_some() {
+        candidates.push((split.clone(), (None, None, None)));
+    }
+    for (mesh, refinement) in candidates {
+        // A collapsed surface has fewer vertices: they are its seeds.
+        let seeds = mesh.positions().to_vec();
+        let finishing = Instant::now();
+        if let Ok((mesh, done)) = finish_attempt(inputs, None, mesh, &seeds)? {
+            return Ok(KeptSurface {
+                mesh,
+                seconds: (finishing - started).as_secs_f64(),
+                done,
+                refinement,
+            });
+        }
+    }
+    let finishing = Instant::now();
+    let bare = AttemptInputs {
+        volume: None,
+        ..*inputs
+    };
+    let seeds = split.positions().to_vec();
+    let (mesh, done) = finish_attempt(&bare, None, split, &seeds)?.map_err(|(_, error)| error)?;
+    Ok(KeptSurface {
+        mesh,
+        seconds: (finishing - started).as_secs_f64(),
+        done,
+        refinement: (None, None, None),
+    })
+}
+
+/// Whether a step after `kept_in_a_row` steps in a row that kept the advected surface tries
+/// to remesh under `retry` (see [`RemeshRetry::attempt_backoff_after_kept`]).
+fn attempt_due(retry: &RemeshRetry, kept_in_a_row: u64) -> bool {
+    match retry.attempt_backoff_after_kept {
+        Some(longest) if retry.last_resort == LastResort::KeepAdvected && kept_in_a_row > 0 => {
+            (kept_in_a_row.is_power_of_two() && kept_in_a_row < longest)
+                || kept_in_a_row.is_multiple_of(longest)
+        }
+        _ => true,
+    }
 }
 
 /// The phase times of the kept attempt `done`, into the step's `timings`.
@@ -1115,6 +1176,12 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
                     expected: "in [0, 90) degrees",
                 });
             }
+        }
+        if retry.attempt_backoff_after_kept == Some(0) {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.retry.attempt_backoff_after_kept",
+                expected: "at least 1",
+            });
         }
         if !(retry.anisotropy_per_retry > 0.0 && retry.anisotropy_per_retry.is_finite()) {
             return Err(TrackerError::InvalidConfig {

@@ -443,6 +443,71 @@ fn a_step_after_a_kept_one_makes_fewer_attempts() {
     assert_eq!(resumed.surface().triangles(), bounded.surface().triangles());
 }
 
+/// With `attempt_backoff_after_kept`, a run of kept steps attempts to remesh after 1, 2, 4,
+/// … kept steps in a row, then every `longest`, and keeps the advected surface at once in
+/// between (no attempt in the report, the same surface as an attempt that failed would
+/// leave). The count in a row travels in the checkpoint, so a resumed run skips the same.
+#[test]
+fn kept_steps_back_off_their_attempts() {
+    let config = |backoff: Option<u64>| {
+        config_with(move |r| {
+            r.retry.max_retries = 0;
+            r.remesh.conformation.max_rounds = 0;
+            r.retry.last_resort = LastResort::KeepAdvected;
+            r.retry.attempt_backoff_after_kept = backoff;
+        })
+    };
+    let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
+    let run = |backoff: Option<u64>, steps: usize| {
+        let mut tracker = FrontTracker::new(pancake(), config(backoff)).expect("tracker");
+        let attempts: Vec<usize> = (0..steps)
+            .map(|k| {
+                let report = tracker
+                    .step(&field, 0.01 * k as f64, 0.01)
+                    .expect("a kept step");
+                assert!(report.kept_advected);
+                report.retries.len()
+            })
+            .collect();
+        (tracker, attempts)
+    };
+    // Step k + 1 follows k kept steps: attempts after 0, 1 and 2 (powers of two below 3),
+    // then 3 and 6 (multiples of 3).
+    let (backed_off, attempts) = run(Some(3), 7);
+    assert_eq!(attempts, [1, 1, 1, 1, 0, 0, 1]);
+    let (every_step, attempts) = run(None, 7);
+    assert_eq!(attempts, [1; 7]);
+    // A failed attempt leaves the advected surface as a skipped one does.
+    assert_eq!(
+        backed_off.surface().positions(),
+        every_step.surface().positions()
+    );
+    assert_eq!(
+        backed_off.surface().triangles(),
+        every_step.surface().triangles()
+    );
+
+    // Resumed after four kept steps, the fifth skips its attempt as well.
+    let mut before = FrontTracker::new(pancake(), config(Some(3))).expect("tracker");
+    for k in 0..4 {
+        before.step(&field, 0.01 * k as f64, 0.01).expect("step");
+    }
+    let checkpoint = before.checkpoint();
+    assert_eq!(checkpoint.kept_in_a_row, 4);
+    let mut resumed = FrontTracker::resume(before.surface().clone(), config(Some(3)), checkpoint)
+        .expect("resume");
+    let fifth = resumed.step(&field, 0.04, 0.01).expect("step 5");
+    assert!(fifth.kept_advected && fifth.retries.is_empty());
+    assert!(fifth.timings.keep > 0.0);
+
+    match FrontTracker::new(pancake(), config(Some(0))) {
+        Err(TrackerError::InvalidConfig { field, .. }) => {
+            assert_eq!(field, "remeshing.retry.attempt_backoff_after_kept")
+        }
+        other => panic!("expected a configuration error, got {other:?}"),
+    }
+}
+
 /// Below the quality guard's angle an attempt is retried, but the shortfall never fails the
 /// step. With an angle no dual reaches, every attempt falls short and the step keeps the one
 /// with the largest smallest angle (a jittered draw: the first remeshing of the ellipsoid is
@@ -569,6 +634,10 @@ fn retry_settings_are_checked_and_read_from_ron() {
     let read: RemeshingConfig =
         ron::from_str("(retry: (max_retries_after_kept: Some(0)))").expect("ron");
     assert_eq!(read.retry.max_retries_after_kept, Some(0));
+    assert_eq!(read.retry.attempt_backoff_after_kept, None);
+    let read: RemeshingConfig =
+        ron::from_str("(retry: (attempt_backoff_after_kept: Some(16)))").expect("ron");
+    assert_eq!(read.retry.attempt_backoff_after_kept, Some(16));
     assert_eq!(read.retry.kept_flips, None);
     let read: RemeshingConfig =
         ron::from_str("(retry: (kept_flips: Some((max_normal_angle_deg: 5.0))))").expect("ron");
