@@ -271,6 +271,16 @@ pub struct RemeshRetry {
     /// the edge band, where no split, collapse or flip helps. Checked and refused like the
     /// flips.
     pub kept_smoothing: Option<SmoothConfig>,
+    /// With [`LastResort::KeepAdvected`], the fraction of its clearance by which the volume
+    /// stage may move a vertex of the kept surface (default `None`: only
+    /// [`crate::VolumeConfig::max_offset`] bounds it; in `(0, 0.5)`). A vertex's clearance is
+    /// the least, over its triangles, of the distance to the nearest triangle sharing no
+    /// vertex with it ([`meniscus_topology::triangle_clearances`]): below one half, no two
+    /// such triangles can be made to cross (up to the stage's uniform global offset), so the
+    /// stage does not push the sides of a thin sheet through each other and need not be
+    /// redone with the crossing vertices held ([`Acceptance::volume_hold_rounds`], which
+    /// still catch the rest).
+    pub kept_offset_clearance: Option<f64>,
     /// What a final surface must satisfy to be kept.
     pub accept: Acceptance,
 }
@@ -315,6 +325,7 @@ impl Default for RemeshRetry {
             kept_collapses: None,
             kept_flips: None,
             kept_smoothing: None,
+            kept_offset_clearance: None,
             accept: Acceptance::default(),
         }
     }

@@ -16,7 +16,7 @@ use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::split_long_edges;
 use meniscus_mesh::smooth::SmoothReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
-use meniscus_topology::{IntersectionReport, self_intersections};
+use meniscus_topology::{IntersectionReport, self_intersections, triangle_clearances};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
 use serde::{Deserialize, Serialize};
 
@@ -481,6 +481,7 @@ impl FrontTracker {
                         defects: defects.as_deref(),
                         flux_target,
                         accept: &retry.accept,
+                        offset_clearance: None,
                         step,
                     };
                     let kept = keep_advected(&inputs, config, &retry, self.reference_edge)?;
@@ -539,6 +540,7 @@ impl FrontTracker {
                     defects: defects.as_deref(),
                     flux_target,
                     accept: &retry.accept,
+                    offset_clearance: None,
                     step,
                 };
                 let guard_angle = match retry.accept.below_guard_angle {
@@ -783,6 +785,9 @@ struct AttemptInputs<'a> {
     defects: Option<&'a [f64]>,
     flux_target: Option<f64>,
     accept: &'a Acceptance,
+    /// The fraction of its clearance a vertex may move in the volume stage
+    /// ([`RemeshRetry::kept_offset_clearance`]; `None` for no such bound).
+    offset_clearance: Option<f64>,
     step: u64,
 }
 
@@ -839,6 +844,10 @@ fn keep_advected(
 ) -> Result<KeptSurface, TrackerError> {
     let step = inputs.step;
     let started = Instant::now();
+    let inputs = &AttemptInputs {
+        offset_clearance: retry.kept_offset_clearance,
+        ..*inputs
+    };
     let max_length = config.edge_bounds.max_factor * reference_edge;
     let (split, _) =
         split_long_edges(inputs.advected, max_length).map_err(|error| TrackerError::Refine {
@@ -1005,7 +1014,10 @@ fn finish_attempt(
                 )
                 .map_err(|error| TrackerError::Volume { step, error })
             };
-            let mut caps = vec![f64::INFINITY; mesh.vertex_count()];
+            let mut caps = match inputs.offset_clearance {
+                None => vec![f64::INFINITY; mesh.vertex_count()],
+                Some(fraction) => clearance_caps(&mesh, fraction, volume_config.max_offset),
+            };
             let (mut optimised, mut report) = optimise(&caps)?;
             if inputs.accept.self_intersections == SelfIntersectionCheck::Refuse {
                 for round in 0..=inputs.accept.volume_hold_rounds {
@@ -1048,6 +1060,29 @@ fn finish_attempt(
             acceptance_seconds,
         },
     )))
+}
+
+/// Per vertex of `mesh`, `fraction` of its clearance: the least distance from one of its
+/// triangles to a triangle sharing no vertex with that one. The search stops where the cap
+/// would exceed what `max_offset` (a fraction of a vertex's mean edge, at most the longest
+/// edge) allows anyway.
+fn clearance_caps(mesh: &TriMesh, fraction: f64, max_offset: f64) -> Vec<f64> {
+    let positions = mesh.positions();
+    let longest = mesh
+        .triangles()
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+        .map(|(a, b)| positions[a as usize].distance(positions[b as usize]))
+        .fold(0.0, f64::max);
+    let radius = max_offset * longest / fraction;
+    let clearances = triangle_clearances(mesh, radius);
+    let mut caps = vec![f64::INFINITY; mesh.vertex_count()];
+    for (t, &c) in mesh.triangles().iter().zip(&clearances) {
+        for &v in t {
+            caps[v as usize] = caps[v as usize].min(fraction * c);
+        }
+    }
+    caps
 }
 
 /// Holds still (offset cap 0) the corners of the triangles of `mesh` that `found` names and
@@ -1176,6 +1211,15 @@ fn check_config(config: &TrackerConfig) -> Result<(), TrackerError> {
                     expected: "in [0, 90) degrees",
                 });
             }
+        }
+        if retry
+            .kept_offset_clearance
+            .is_some_and(|f| !(f > 0.0 && f < 0.5))
+        {
+            return Err(TrackerError::InvalidConfig {
+                field: "remeshing.retry.kept_offset_clearance",
+                expected: "in (0, 0.5)",
+            });
         }
         if retry.attempt_backoff_after_kept == Some(0) {
             return Err(TrackerError::InvalidConfig {

@@ -2,7 +2,9 @@
 //! attempts, retries and either keeps a later one or fails naming the step.
 
 use glam::DVec3;
-use meniscus_fields::{RigidRotationConfig, RigidRotationField, StrainConfig, StrainField};
+use meniscus_fields::{
+    Integrator, RigidRotationConfig, RigidRotationField, StrainConfig, StrainField, advect,
+};
 use meniscus_mesh::collapse::CollapseConfig;
 use meniscus_mesh::flip::FlipConfig;
 use meniscus_mesh::generators::icosphere;
@@ -563,11 +565,14 @@ fn attempts_below_the_guard_angle_are_retried_and_the_best_kept() {
 /// Out-of-range retry settings are refused, naming the field.
 #[test]
 fn retry_settings_are_checked_and_read_from_ron() {
-    let invalid =
-        |edit: fn(&mut RemeshingConfig)| match FrontTracker::new(sphere(), config_with(edit)) {
-            Err(TrackerError::InvalidConfig { field, .. }) => field,
-            other => panic!("expected a configuration error, got {other:?}"),
-        };
+    let invalid_with = |edit: &dyn Fn(&mut RemeshingConfig)| match FrontTracker::new(
+        sphere(),
+        config_with(edit),
+    ) {
+        Err(TrackerError::InvalidConfig { field, .. }) => field,
+        other => panic!("expected a configuration error, got {other:?}"),
+    };
+    let invalid = |edit: fn(&mut RemeshingConfig)| invalid_with(&edit);
     assert_eq!(invalid(|r| r.retry.jitter = 0.6), "remeshing.retry.jitter");
     assert_eq!(
         invalid(|r| r.retry.jitter = f64::NAN),
@@ -602,6 +607,14 @@ fn retry_settings_are_checked_and_read_from_ron() {
         }),
         "remeshing.retry.kept_smoothing.step"
     );
+    for fraction in [0.0, 0.5, f64::NAN] {
+        assert_eq!(
+            invalid_with(
+                &move |r: &mut RemeshingConfig| r.retry.kept_offset_clearance = Some(fraction)
+            ),
+            "remeshing.retry.kept_offset_clearance"
+        );
+    }
     for angle in [61.0, -1.0, f64::NAN] {
         let field = match FrontTracker::new(
             sphere(),
@@ -651,6 +664,64 @@ fn retry_settings_are_checked_and_read_from_ron() {
         RemeshingConfig::default().retry.last_resort,
         LastResort::FailStep
     );
+}
+
+/// With `kept_offset_clearance`, the volume stage of the same kept pancake moves each vertex
+/// by at most that fraction of its clearance, global offset included: the two sides cannot
+/// be pushed through each other, so the stage is kept (short of its target) with no vertex
+/// held, and no vertex moved farther than its cap.
+#[test]
+fn clearance_caps_keep_the_volume_stage_of_a_thin_kept_surface() {
+    let volume = pancake().signed_volume();
+    let config = config_with(|r| {
+        r.retry.max_retries = 0;
+        r.remesh.conformation.max_rounds = 0;
+        r.retry.last_resort = LastResort::KeepAdvected;
+        r.retry.kept_offset_clearance = Some(0.45);
+        r.volume_target = VolumeTarget::Advected;
+        if let Some(v) = r.volume.as_mut() {
+            v.target_volume = Some(0.2 * volume);
+        }
+    });
+    let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
+    let mut tracker = FrontTracker::new(pancake(), config).expect("tracker");
+    let report = tracker
+        .step(&field, 0.0, 0.01)
+        .expect("the advected surface is kept");
+    assert!(report.kept_advected);
+    let stage = report
+        .volume_optimisation
+        .expect("the volume stage is kept");
+    assert_eq!(stage.fixed_vertices, 0);
+    let kept = tracker.surface();
+    assert!(meniscus_topology::self_intersections(kept).is_clean());
+    // Every vertex of the pancake is nearer the other side than its offset limit, so none
+    // takes the global offset, and the local volumes of a surface kept as it was advected
+    // are already zero: the volume stays far from the target.
+    let global = stage.global.expect("the global target is asked for");
+    assert!(global.target_volume < 0.25 * report.volumes.advected);
+    assert!((report.volume - report.volumes.advected).abs() <= 1e-6 * report.volumes.advected);
+
+    // Each vertex moved at most 0.45 of its clearance on the kept surface before the stage
+    // (the advected pancake: the rotation moves no edge out of the band, so nothing split).
+    let mut advected = pancake();
+    advect(advected.positions_mut(), &field, Integrator::Rk4, 0.0, 0.01).expect("advect");
+    assert_eq!(advected.triangles(), kept.triangles());
+    let clearances = meniscus_topology::triangle_clearances(&advected, 1.0);
+    let mut cap = vec![f64::INFINITY; advected.vertex_count()];
+    for (t, c) in advected.triangles().iter().zip(&clearances) {
+        for &v in t {
+            cap[v as usize] = cap[v as usize].min(0.45 * c);
+        }
+    }
+    for (k, (a, b)) in advected
+        .positions()
+        .iter()
+        .zip(kept.positions())
+        .enumerate()
+    {
+        assert!(a.distance(*b) <= cap[k] * (1.0 + 1e-9), "vertex {k}");
+    }
 }
 
 /// A kept advected surface whose volume stage would cross it (the pancake asked for a fifth

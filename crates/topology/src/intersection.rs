@@ -132,7 +132,7 @@ pub fn self_intersections(mesh: &TriMesh) -> IntersectionReport {
 }
 
 /// An f32 box that contains the f64 triangle: each bound rounded outwards.
-fn conservative_box(corners: &[DVec3; 3]) -> Aabb {
+pub(crate) fn conservative_box(corners: &[DVec3; 3]) -> Aabb {
     let lo = corners[0].min(corners[1]).min(corners[2]);
     let hi = corners[0].max(corners[1]).max(corners[2]);
     let down = |x: f64| {
@@ -168,7 +168,12 @@ fn projected_orient(a: DVec3, b: DVec3, c: DVec3, axis: usize) -> Sign {
 }
 
 /// Exact test of two non-degenerate triangles given with their vertex indices.
-fn triangles_intersect(ti: [u32; 3], a: [DVec3; 3], tj: [u32; 3], b: [DVec3; 3]) -> bool {
+pub(crate) fn triangles_intersect(
+    ti: [u32; 3],
+    a: [DVec3; 3],
+    tj: [u32; 3],
+    b: [DVec3; 3],
+) -> bool {
     let shared: Vec<(usize, usize)> = (0..3)
         .flat_map(|i| (0..3).filter(move |&j| ti[i] == tj[j]).map(move |j| (i, j)))
         .collect();

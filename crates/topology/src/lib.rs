@@ -7,14 +7,18 @@
 //! - [`dual`]: the restricted Delaunay triangulation of a diagram as a closed, oriented,
 //!   manifold mesh, or a typed error naming the seeds where it is not one ([`dual_surface`]).
 //! - [`intersection`]: exact self-intersection check of a triangle surface (BVH culled).
+//! - [`clearance`]: how far each triangle is from the triangles that share no vertex with it
+//!   ([`triangle_clearances`]), to bound moves that must not make a surface cross itself.
 //!
 //! The usual sequence after a CVT: `conform` the seeds, then take the `dual_surface` of the
 //! combinatorics it returns. This crate knows nothing of files, velocity fields or time.
 
+pub mod clearance;
 pub mod conformation;
 pub mod dual;
 pub mod intersection;
 
+pub use clearance::triangle_clearances;
 pub use conformation::{
     ConformationConfig, ConformationReport, Conformed, FixReport, InsertionCounts, InsertionRule,
     RoundReport, Violation, ViolationCounts, check_conformation, conform,

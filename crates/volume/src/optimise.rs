@@ -276,11 +276,13 @@ pub fn optimise_volume_with_sources(
 /// [`optimise_volume`], towards `sources` when given (as [`optimise_volume_with_sources`]),
 /// with a bound per vertex of `s_new` on its offset: vertex `k` moves at most
 /// `offset_caps[k]` (length units, `≥ 0`; `f64::INFINITY` for no bound beyond
-/// [`VolumeConfig::max_offset`]). A vertex capped at 0 does not move at all, not even by the
-/// global offset, and counts among the report's fixed vertices; the other caps bound the
-/// local offsets only (the global one is uniform). A caller whose result intersects itself
+/// [`VolumeConfig::max_offset`]). A vertex capped at 0 does not move at all and counts among
+/// the report's fixed vertices; a vertex whose cap is below `max_offset` times its mean edge
+/// length takes no global offset either, so it moves at most its cap; the others take the
+/// uniform global offset beyond their local one. A caller whose result intersects itself
 /// can, for instance, hold the offending triangles' vertices where they were and let the
-/// others take up their volume.
+/// others take up their volume, or cap every vertex by a fraction of its distance to the
+/// rest of the surface.
 ///
 /// Fails like [`optimise_volume_with_sources`], and when `offset_caps` does not have one
 /// entry per vertex of `s_new` or an entry is NaN or negative, naming the vertex.
@@ -439,10 +441,20 @@ fn optimise(
             });
     let global = match config.target_volume {
         Some(target) => {
+            // A vertex whose cap binds takes no global offset: it moves no farther than
+            // its cap.
+            let global_normals: Vec<DVec3> = normals
+                .iter()
+                .zip(&geometry.capped)
+                .map(|(&n, &capped)| if capped { DVec3::ZERO } else { n })
+                .collect();
             let (offset, newton_iterations) =
-                global_offset(&mesh, &normals, target, evaluator.origin());
+                global_offset(&mesh, &global_normals, target, evaluator.origin());
             let volume_before = mesh.signed_volume();
-            place(&mut mesh, x0, &normals, &d, offset);
+            for (k, p) in mesh.positions_mut().iter_mut().enumerate() {
+                let global = if geometry.capped[k] { 0.0 } else { offset };
+                *p = x0[k] + (d[k] + global) * normals[k];
+            }
             Some(GlobalVolumeReport {
                 target_volume: target,
                 offset,
@@ -496,6 +508,9 @@ struct Geometry {
     /// Largest offset of each vertex: `max_offset` times its mean edge length, or its cap
     /// when smaller.
     offset_limit: Vec<f64>,
+    /// Vertices whose cap is below `max_offset` times their mean edge length (and above 0):
+    /// they take no global offset.
+    capped: Vec<bool>,
 }
 
 impl Geometry {
@@ -557,12 +572,16 @@ impl Geometry {
         let offset_limit = (0..n)
             .map(|k| (max_offset * edge_length[k]).min(cap(k)))
             .collect();
+        let capped = (0..n)
+            .map(|k| cap(k) < max_offset * edge_length[k])
+            .collect();
         Self {
             edges,
             edge_length,
             laplacian_diagonal,
             fixed,
             offset_limit,
+            capped,
         }
     }
 

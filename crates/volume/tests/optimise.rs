@@ -438,7 +438,7 @@ fn sources_set_the_local_volumes_aimed_at() {
 
 /// Offset caps: infinite ones change nothing, bit for bit; a vertex capped at 0 stays where it
 /// was, even under the global offset, while the others take up the volume; a positive cap
-/// bounds the offset; bad caps are refused, naming the vertex.
+/// bounds the offset, the global one included; bad caps are refused, naming the vertex.
 #[test]
 fn offset_caps_bound_the_vertices_they_name() {
     let s_adv = sphere(1.0, 16);
@@ -506,6 +506,22 @@ fn offset_caps_bound_the_vertices_they_name() {
         "{} > {cap}",
         largest(&capped)
     );
+
+    // With the global constraint too: a vertex whose cap binds takes no global offset, so
+    // it moves at most its cap; the uncapped half takes up the whole global correction.
+    let half: Vec<f64> = (0..n)
+        .map(|k| if k % 2 == 0 { cap } else { f64::INFINITY })
+        .collect();
+    let (both, report) =
+        optimise_volume_capped(&s_new, &s_adv, &seeds, None, &half, &config).unwrap();
+    let global = report.global.expect("the global target");
+    assert!(global.offset.abs() > cap, "{} against {cap}", global.offset);
+    for (k, (p, q)) in s_new.positions().iter().zip(both.positions()).enumerate() {
+        if k % 2 == 0 {
+            assert!(p.distance(*q) <= cap * (1.0 + 1e-12), "vertex {k}");
+        }
+    }
+    assert!((both.signed_volume() - target).abs() <= 1e-12 * target);
 
     for (k, value) in [(3, -1e-3), (7, f64::NAN)] {
         let mut bad = vec![f64::INFINITY; n];
