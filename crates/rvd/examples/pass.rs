@@ -18,6 +18,20 @@ fn status_kib(field: &str) -> u64 {
         .unwrap_or(0)
 }
 
+/// FNV-1a over the bits of every cell's moments: equal fingerprints mean the same results,
+/// bit for bit (to compare builds of the kernel).
+fn fingerprint(cvt: &meniscus_rvd::CvtMoments<3>) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    for cell in &cvt.cells {
+        for x in [cell.mass, cell.energy].iter().chain(&cell.moment) {
+            for byte in x.to_bits().to_le_bytes() {
+                hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    hash
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).map_or(10_000, |s| s.parse().unwrap());
@@ -55,11 +69,12 @@ fn main() {
         for _ in 0..reps {
             let (cvt, t) = time_cvt_pass(&surface, &seeds, &config).unwrap();
             println!(
-                "seeds {n} threads {threads}: neighbours {:.1} ms, diagram {:.1} ms, total {:.1} ms (mass {:.12})",
+                "seeds {n} threads {threads}: neighbours {:.1} ms, diagram {:.1} ms, total {:.1} ms (mass {:.12}, fingerprint {:016x})",
                 t.neighbour_search.as_secs_f64() * 1e3,
                 t.diagram.as_secs_f64() * 1e3,
                 t.total().as_secs_f64() * 1e3,
-                cvt.total_mass()
+                cvt.total_mass(),
+                fingerprint(&cvt)
             );
             times.push(t.total().as_secs_f64());
         }

@@ -104,7 +104,8 @@ pub(crate) struct Clipper<const D: usize> {
     /// that the bounds after a cut come from the rebuild's own pass.
     ys: Vec<Offset<D>>,
     next_ys: Vec<Offset<D>>,
-    /// Side of each vertex during a cut: 1 inside, 0 outside.
+    /// Side of each vertex during a cut: [`INSIDE`], [`OUTSIDE`] ([`UNDECIDED`] while the
+    /// half-plane filter leaves it to the barycentric test).
     sides: Vec<u8>,
     /// `ĝ_i` at the corners for the current cell.
     gi: [f64; 3],
@@ -121,6 +122,11 @@ pub(crate) struct Clipper<const D: usize> {
     /// Membership of `reached` once it is long (pathological triangles crossing many cells).
     reached_set: std::collections::HashSet<u32>,
 }
+
+/// A vertex's side of the bisector being cut by (see [`Clipper::sides`]).
+const INSIDE: u8 = 1;
+const OUTSIDE: u8 = 0;
+const UNDECIDED: u8 = 2;
 
 /// Beyond this many cells in one triangle, membership goes through a hash set.
 const LINEAR_REACHED: usize = 32;
@@ -318,19 +324,30 @@ impl<const D: usize> Clipper<D> {
             if ball.clears(&u, d2, margin) {
                 continue;
             }
+            // The same bound decides the vertices clearly outside, so only the vertices
+            // within it need the barycentric test (exact when that is uncertain too).
             let n = self.count;
-            let mut all_inside = true;
-            for Offset { y, .. } in &self.ys[..n] {
+            let mut inside = 0usize;
+            let mut uncertain = false;
+            let sides = &mut self.sides[..n];
+            for (Offset { y, .. }, slot) in self.ys[..n].iter().zip(sides.iter_mut()) {
                 let mut s = 0.0;
                 for d in 0..D {
                     s += y[d] * u[d];
                 }
-                if d2 - 2.0 * s <= margin {
-                    all_inside = false;
-                    break;
-                }
+                let f = d2 - 2.0 * s;
+                let side = if f > margin {
+                    INSIDE
+                } else if f < -margin {
+                    OUTSIDE
+                } else {
+                    uncertain = true;
+                    UNDECIDED
+                };
+                inside += usize::from(side == INSIDE);
+                *slot = side;
             }
-            if all_inside {
+            if inside == n {
                 continue;
             }
             let gj = tri.corners.map(|c| squared_distance(c, pj));
@@ -341,24 +358,27 @@ impl<const D: usize> Clipper<D> {
                 g: gj,
                 code: j,
             };
-            let mut inside = 0usize;
-            let sides = &mut self.sides[..n];
-            for (k, slot) in sides.iter_mut().enumerate() {
-                // By reference: a copy of the vertex to the stack, read back at another
-                // offset, stalls store-to-load forwarding on this hot path.
-                let side = side_of(
-                    &self.poly[k],
-                    &line,
-                    &self.lines,
-                    self.gi,
-                    self.cell,
-                    &seeds.original,
-                );
-                inside += side as usize;
-                *slot = side as u8;
-            }
-            if inside == n {
-                continue;
+            if uncertain {
+                for (k, slot) in sides.iter_mut().enumerate() {
+                    if *slot != UNDECIDED {
+                        continue;
+                    }
+                    // By reference: a copy of the vertex to the stack, read back at another
+                    // offset, stalls store-to-load forwarding on this hot path.
+                    let side = side_of(
+                        &self.poly[k],
+                        &line,
+                        &self.lines,
+                        self.gi,
+                        self.cell,
+                        &seeds.original,
+                    );
+                    inside += usize::from(side);
+                    *slot = if side { INSIDE } else { OUTSIDE };
+                }
+                if inside == n {
+                    continue;
+                }
             }
             if inside == 0 {
                 self.count = 0;
@@ -526,7 +546,7 @@ impl<const D: usize> Clipper<D> {
         let mut err_max = 0.0f64;
         for a in 0..n {
             let b = if a + 1 == n { 0 } else { a + 1 };
-            let (ia, ib) = (sides[a] == 1, sides[b] == 1);
+            let (ia, ib) = (sides[a] == INSIDE, sides[b] == INSIDE);
             if ia {
                 let va = &poly[a];
                 next[len] = *va;
