@@ -14,7 +14,7 @@
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
-use meniscus_topology::{IntersectionReport, self_intersections};
+use meniscus_topology::{IntersectionReport, self_intersections, self_intersections_after_moves};
 use serde::{Deserialize, Serialize};
 
 /// How [`hold_collisions`] pulls a self-intersecting advected surface back.
@@ -67,8 +67,14 @@ pub fn hold_collisions(
     let mut mesh = TriMesh::new_unchecked(end.clone(), triangles);
     let mut report = HoldReport::default();
     let mut touched = vec![false; end.len()];
+    // The last check and the vertices moved since: each round checks again only the
+    // triangles around the vertices it pulled back (the same report as a full check).
+    let mut last: Option<(IntersectionReport, Vec<bool>)> = None;
     loop {
-        let found = self_intersections(&mesh);
+        let found = match &last {
+            None => self_intersections(&mesh),
+            Some((previous, moved)) => self_intersections_after_moves(&mesh, previous, moved),
+        };
         report.rounds += 1;
         if report.rounds == 1 {
             report.initial_pairs = found.pairs.len();
@@ -95,6 +101,7 @@ pub fn hold_collisions(
                 positions[v] = from[v] + fraction[v] * (end[v] - from[v]);
             }
         }
+        last = Some((found, involved));
     }
 }
 

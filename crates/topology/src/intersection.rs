@@ -66,15 +66,57 @@ fn orient(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> Sign {
 /// with an out-of-range index are skipped). Parallel over triangles; the report is the same
 /// for any thread count.
 pub fn self_intersections(mesh: &TriMesh) -> IntersectionReport {
+    check(mesh, None)
+}
+
+/// The report of `mesh`, given `previous`, the report of the same triangles before the
+/// vertices flagged in `moved` (one flag per vertex) moved: the verdicts on triangles none
+/// of whose corners moved are kept, and only the triangles with a moved corner are checked
+/// again, against every other. When `previous` is [`self_intersections`] of the earlier
+/// positions, the result is [`self_intersections`] of `mesh`, for a fraction of its cost when
+/// few vertices moved (rounds that pull back the vertices around crossings). A `moved` of
+/// the wrong length counts every vertex as moved.
+pub fn self_intersections_after_moves(
+    mesh: &TriMesh,
+    previous: &IntersectionReport,
+    moved: &[bool],
+) -> IntersectionReport {
+    if moved.len() != mesh.vertex_count() {
+        return self_intersections(mesh);
+    }
+    let changed: Vec<bool> = mesh
+        .triangles()
+        .iter()
+        .map(|t| {
+            t.iter()
+                .any(|&v| moved.get(v as usize).copied().unwrap_or(true))
+        })
+        .collect();
+    check(mesh, Some((previous, &changed)))
+}
+
+/// The check, of every triangle, or (with `since`) of the changed triangles only, the
+/// verdicts on the others kept from the earlier report.
+fn check(mesh: &TriMesh, since: Option<(&IntersectionReport, &[bool])>) -> IntersectionReport {
     let positions = mesh.positions();
     let triangles: Vec<[u32; 3]> = mesh.triangles().to_vec();
     let in_range = |t: &[u32; 3]| t.iter().all(|&v| (v as usize) < positions.len());
     let corners = |t: usize| -> [DVec3; 3] { triangles[t].map(|v| positions[v as usize]) };
+    let checked = |t: usize| since.is_none_or(|(_, changed)| changed[t]);
 
-    let degenerate: Vec<u32> = (0..triangles.len())
-        .filter(|&t| in_range(&triangles[t]) && is_degenerate(corners(t)))
+    let mut degenerate: Vec<u32> = (0..triangles.len())
+        .filter(|&t| checked(t) && in_range(&triangles[t]) && is_degenerate(corners(t)))
         .map(|t| t as u32)
         .collect();
+    if let Some((previous, changed)) = since {
+        degenerate.extend(
+            previous
+                .degenerate
+                .iter()
+                .filter(|&&t| !changed[t as usize]),
+        );
+        degenerate.sort_unstable();
+    }
     let usable: Vec<bool> = (0..triangles.len())
         .map(|t| in_range(&triangles[t]) && degenerate.binary_search(&(t as u32)).is_err())
         .collect();
@@ -99,7 +141,10 @@ pub fn self_intersections(mesh: &TriMesh) -> IntersectionReport {
     let mut build_time = std::time::Duration::ZERO;
     let bvh = build_bvh2(&boxes, BvhBuildParams::fast_build(), &mut build_time);
 
-    let pairs: Vec<(u32, u32)> = (0..triangles.len())
+    // Each pair is tested from its first triangle, or, when only its second is checked,
+    // from that one.
+    let queries: Vec<usize> = (0..triangles.len()).filter(|&t| checked(t)).collect();
+    let mut pairs: Vec<(u32, u32)> = queries
         .into_par_iter()
         .flat_map_iter(|t| {
             let mut found = Vec::new();
@@ -108,7 +153,7 @@ pub fn self_intersections(mesh: &TriMesh) -> IntersectionReport {
                     let node = &bvh.nodes[node as usize];
                     for k in node.first_index..node.first_index + node.prim_count {
                         let u = bvh.primitive_indices[k as usize] as usize;
-                        if u > t
+                        if (u > t || (u < t && !checked(u)))
                             && usable[u]
                             && boxes[t].intersect_aabb(&boxes[u])
                             && triangles_intersect(
@@ -118,7 +163,7 @@ pub fn self_intersections(mesh: &TriMesh) -> IntersectionReport {
                                 corners(u),
                             )
                         {
-                            found.push((t as u32, u as u32));
+                            found.push((t.min(u) as u32, t.max(u) as u32));
                         }
                     }
                     true
@@ -128,6 +173,15 @@ pub fn self_intersections(mesh: &TriMesh) -> IntersectionReport {
             found
         })
         .collect();
+    if let Some((previous, changed)) = since {
+        pairs.extend(
+            previous
+                .pairs
+                .iter()
+                .filter(|&&(a, b)| !changed[a as usize] && !changed[b as usize]),
+        );
+        pairs.sort_unstable();
+    }
     IntersectionReport { pairs, degenerate }
 }
 

@@ -24,4 +24,4 @@ pub use conformation::{
     RoundReport, Violation, ViolationCounts, check_conformation, conform,
 };
 pub use dual::{DualError, DualSurface, dual_surface};
-pub use intersection::{IntersectionReport, self_intersections};
+pub use intersection::{IntersectionReport, self_intersections, self_intersections_after_moves};

@@ -1,11 +1,11 @@
 //! The self-intersection check against hand-made configurations and against an all-pairs
-//! brute force on random soups.
+//! brute force on random soups, and the check after moves against a full one.
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_mesh::rng::SplitMix64;
-use meniscus_topology::intersection::self_intersections;
+use meniscus_topology::intersection::{self_intersections, self_intersections_after_moves};
 
 /// Runs the check on `mesh` and compares the pairs and degenerate triangles found.
 fn check(mesh: &TriMesh, pairs: &[(u32, u32)], degenerate: &[u32]) {
@@ -158,5 +158,42 @@ fn agrees_with_all_pairs_on_random_soups() {
             .filter(|(i, j)| !report.degenerate.contains(i) && !report.degenerate.contains(j))
             .collect();
         assert_eq!(report.pairs, brute, "round {round}");
+    }
+}
+
+/// After moving some vertices, the incremental check (keeping the verdicts on triangles
+/// none of whose corners moved) gives the full check's report, on random soups with exact
+/// coplanarities and degenerate triangles appearing and disappearing.
+#[test]
+fn the_check_after_moves_agrees_with_a_full_check() {
+    let mut rng = SplitMix64::new(11);
+    let lattice = |r: &mut SplitMix64| (r.uniform(0.0, 6.0).floor()) / 6.0;
+    for round in 0..30 {
+        let n_points = 50;
+        let mut points: Vec<DVec3> = (0..n_points)
+            .map(|_| DVec3::new(lattice(&mut rng), lattice(&mut rng), lattice(&mut rng)))
+            .collect();
+        let triangles: Vec<[u32; 3]> = (0..70)
+            .map(|_| {
+                let mut pick = || (rng.next_u64() % n_points as u64) as u32;
+                [pick(), pick(), pick()]
+            })
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        let mut report =
+            self_intersections(&TriMesh::new_unchecked(points.clone(), triangles.clone()));
+        for _ in 0..4 {
+            let moved: Vec<bool> = (0..n_points).map(|_| rng.next_u64() % 5 == 0).collect();
+            for (p, &m) in points.iter_mut().zip(&moved) {
+                if m {
+                    *p = DVec3::new(lattice(&mut rng), lattice(&mut rng), lattice(&mut rng));
+                }
+            }
+            let mesh = TriMesh::new_unchecked(points.clone(), triangles.clone());
+            let incremental = self_intersections_after_moves(&mesh, &report, &moved);
+            let full = self_intersections(&mesh);
+            assert_eq!(incremental, full, "round {round}");
+            report = incremental;
+        }
     }
 }
