@@ -1,6 +1,11 @@
 //! A compressed sparse row matrix: the Jacobian of the local volumes (rows are seeds, columns
 //! vertices of `S_new`) and its transpose.
 
+use rayon::prelude::*;
+
+/// Rows per parallel block of [`SparseRows::multiply`].
+const MULTIPLY_BLOCK: usize = 4096;
+
 /// Compressed rows: row `i` holds `columns[offsets[i]..offsets[i + 1]]` (increasing) and the
 /// matching `values`.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,11 +65,17 @@ impl SparseRows {
         }
     }
 
-    /// `y = A x`, each row summed in column order.
+    /// `y = A x`, each row summed in column order (rows in parallel, in fixed blocks: the
+    /// same bits for any number of threads).
     pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
-        for (i, yi) in y.iter_mut().enumerate() {
-            *yi = self.row(i).map(|(c, v)| v * x[c as usize]).sum();
-        }
+        y.par_chunks_mut(MULTIPLY_BLOCK)
+            .enumerate()
+            .for_each(|(b, block)| {
+                for (r, yi) in block.iter_mut().enumerate() {
+                    let i = b * MULTIPLY_BLOCK + r;
+                    *yi = self.row(i).map(|(c, v)| v * x[c as usize]).sum();
+                }
+            });
     }
 
     /// `Aᵀ`, its rows in increasing column order (so `Aᵀ y` sums in row order of `A`).
