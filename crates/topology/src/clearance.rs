@@ -75,6 +75,9 @@ pub fn triangle_clearances(mesh: &TriMesh, radius: f64) -> Vec<f64> {
                         || !usable[u]
                         || triangles[u].iter().any(|v| own.contains(v))
                         || !query.intersect_aabb(&boxes[u])
+                        // The boxes contain the triangles: their distance bounds theirs
+                        // from below.
+                        || box_distance(&boxes[t], &boxes[u]) >= best
                     {
                         continue;
                     }
@@ -85,6 +88,18 @@ pub fn triangle_clearances(mesh: &TriMesh, radius: f64) -> Vec<f64> {
             best
         })
         .collect()
+}
+
+/// The distance between two boxes (0 when they overlap), in f64.
+fn box_distance(a: &Aabb, b: &Aabb) -> f64 {
+    let mut d2 = 0.0;
+    for axis in 0..3 {
+        let gap = (f64::from(b.min[axis]) - f64::from(a.max[axis]))
+            .max(f64::from(a.min[axis]) - f64::from(b.max[axis]))
+            .max(0.0);
+        d2 += gap * gap;
+    }
+    d2.sqrt()
 }
 
 /// The distance between two triangles that do not intersect: the least of the distances from
