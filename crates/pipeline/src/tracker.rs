@@ -473,18 +473,18 @@ impl FrontTracker {
                     },
                     _ => config.retry,
                 };
+                let unsampled = AttemptInputs {
+                    advected: &advected,
+                    remesh: &config.remesh,
+                    volume: config.volume.as_ref(),
+                    defects: defects.as_deref(),
+                    flux_target,
+                    accept: &retry.accept,
+                    offset_clearance: None,
+                    step,
+                };
                 if !attempt_due(&retry, self.kept_in_a_row) {
-                    let inputs = AttemptInputs {
-                        advected: &advected,
-                        remesh: &config.remesh,
-                        volume: config.volume.as_ref(),
-                        defects: defects.as_deref(),
-                        flux_target,
-                        accept: &retry.accept,
-                        offset_clearance: None,
-                        step,
-                    };
-                    let kept = keep_advected(&inputs, config, &retry, self.reference_edge)?;
+                    let kept = keep_advected(&unsampled, config, &retry, self.reference_edge)?;
                     (kept_collapses, kept_flips, kept_smoothing) = kept.refinement;
                     keep_timings(&mut timings, &kept.done);
                     timings.keep = kept.seconds;
@@ -534,14 +534,8 @@ impl FrontTracker {
                 timings.sampling = started.elapsed().as_secs_f64();
 
                 let inputs = AttemptInputs {
-                    advected: &advected,
                     remesh: &remesh_config,
-                    volume: config.volume.as_ref(),
-                    defects: defects.as_deref(),
-                    flux_target,
-                    accept: &retry.accept,
-                    offset_clearance: None,
-                    step,
+                    ..unsampled
                 };
                 let guard_angle = match retry.accept.below_guard_angle {
                     BelowGuardAngle::Keep => None,
