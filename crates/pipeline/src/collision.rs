@@ -24,8 +24,11 @@ pub struct CollisionHold {
     /// Rounds in which the motion of the vertices around the crossings is halved before
     /// later rounds cancel it (default 3).
     pub halvings: usize,
-    /// Rounds in all (checks of the pulled-back surface); a surface still crossing itself
-    /// after them fails the step (default 24).
+    /// Rounds that hold the vertices around the crossings (default 24). Past them, each
+    /// round stops every vertex within twice as many rings of a crossing triangle as the
+    /// round before (2, 4, 8, … rings), so that the hold always ends: at worst the crossing
+    /// region is left where the step started, which was free of crossings. Only a start
+    /// surface that crosses itself fails the step.
     pub max_rounds: usize,
 }
 
@@ -50,12 +53,16 @@ pub struct HoldReport {
     pub stopped_vertices: usize,
     /// Self-intersection checks made (1 when the advected surface was clean).
     pub rounds: usize,
+    /// The widest ring count stopped around the crossings past
+    /// [`CollisionHold::max_rounds`] (0 when those rounds were enough).
+    pub widened_rings: usize,
 }
 
 /// The advected surface `end` (the vertices of `start` moved, same triangles) pulled back
 /// towards `start` until it is free of self-intersections, with what was done; `Err` with
-/// the last check when [`CollisionHold::max_rounds`] checks were not enough. A clean `end`
-/// comes back unchanged (the same bits).
+/// the last check when even the vertices of every component that crosses itself are back
+/// at `start` (which then crosses itself). A clean `end` comes back unchanged (the same
+/// bits).
 pub fn hold_collisions(
     start: &TriMesh,
     end: Vec<DVec3>,
@@ -84,15 +91,26 @@ pub fn hold_collisions(
             report.stopped_vertices = fraction.iter().filter(|&&f| f == 0.0).count();
             return Ok((mesh, report));
         }
-        if report.rounds >= config.max_rounds {
-            return Err(found);
-        }
-        let cut = if report.rounds <= config.halvings {
-            0.5
+        let (involved, cut) = if report.rounds < config.max_rounds {
+            let cut = if report.rounds <= config.halvings {
+                0.5
+            } else {
+                0.0
+            };
+            (around_crossings(&mesh, &found), cut)
         } else {
-            0.0
+            report.widened_rings = (2 * report.widened_rings).max(2);
+            let involved = within_rings(&mesh, &found, report.widened_rings);
+            // Nothing left to stop: the crossings are between vertices at the start.
+            if involved
+                .iter()
+                .zip(&fraction)
+                .all(|(&hit, &f)| !hit || f == 0.0)
+            {
+                return Err(found);
+            }
+            (involved, 0.0)
         };
-        let involved = around_crossings(&mesh, &found);
         let positions = mesh.positions_mut();
         for (v, &hit) in involved.iter().enumerate() {
             if hit {
@@ -103,6 +121,26 @@ pub fn hold_collisions(
         }
         last = Some((found, involved));
     }
+}
+
+/// Per vertex: within `rings` rings (edges along triangles) of a corner of a crossing or
+/// degenerate triangle.
+fn within_rings(mesh: &TriMesh, found: &IntersectionReport, rings: usize) -> Vec<bool> {
+    let mut near = around_crossings(mesh, found);
+    for _ in 1..rings {
+        let before = near.clone();
+        for triangle in mesh.triangles() {
+            if triangle.iter().any(|&v| before[v as usize]) {
+                for &v in triangle {
+                    near[v as usize] = true;
+                }
+            }
+        }
+        if near == before {
+            break;
+        }
+    }
+    near
 }
 
 /// Per vertex: a corner of a crossing or degenerate triangle, or sharing a triangle with one.
@@ -200,13 +238,43 @@ mod tests {
 
     /// With one round only, a crossing surface is an error carrying the crossings.
     #[test]
-    fn too_few_rounds_fail_with_the_crossings() {
-        let (start, end, _) = pushed_together(4, 0.5, 1.0);
+    fn past_its_rounds_the_hold_widens_until_clean() {
+        let (start, end, offset) = pushed_together(8, 0.5, 0.6);
         let config = CollisionHold {
             halvings: 3,
             max_rounds: 1,
         };
-        let found = hold_collisions(&start, end, &config).unwrap_err();
+        let (mesh, report) = hold_collisions(&start, end.clone(), &config).expect("widened");
+        assert!(self_intersections(&mesh).is_clean());
+        assert!(report.widened_rings >= 2);
+        // Widened by rings of whole triangles: the far side of each sphere still moved.
+        let moved = |v: usize| mesh.positions()[v] == end[v] && end[v] != start.positions()[v];
+        assert!((offset..mesh.vertex_count()).any(moved));
+        let plenty = CollisionHold {
+            halvings: 3,
+            max_rounds: 24,
+        };
+        let (_, enough) = hold_collisions(&start, end, &plenty).expect("held");
+        assert_eq!(enough.widened_rings, 0);
+    }
+
+    #[test]
+    fn a_start_that_crosses_itself_fails_with_the_crossings() {
+        let (start, _, _) = pushed_together(4, 0.5, 1.0);
+        let crossing = start
+            .positions()
+            .iter()
+            .enumerate()
+            .map(|(v, &p)| {
+                if v >= start.vertex_count() / 2 {
+                    p - DVec3::new(1.0, 0.0, 0.0)
+                } else {
+                    p
+                }
+            })
+            .collect::<Vec<_>>();
+        let start = TriMesh::new_unchecked(crossing.clone(), start.triangles().to_vec());
+        let found = hold_collisions(&start, crossing, &CollisionHold::default()).unwrap_err();
         assert!(!found.pairs.is_empty());
     }
 }

@@ -104,8 +104,9 @@ pub enum TrackerError {
         /// Why.
         error: FluxError,
     },
-    /// The advected surface of step `step` still crossed itself after every round of the
-    /// collision hold ([`crate::CollisionHold::max_rounds`]).
+    /// The advected surface of step `step` still crossed itself with every vertex of its
+    /// crossing components held at the step's start ([`crate::CollisionHold`]: the start
+    /// surface crossed itself).
     CollisionHold {
         /// The step being taken.
         step: u64,
