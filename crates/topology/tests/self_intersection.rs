@@ -183,7 +183,9 @@ fn the_check_after_moves_agrees_with_a_full_check() {
         let mut report =
             self_intersections(&TriMesh::new_unchecked(points.clone(), triangles.clone()));
         for _ in 0..4 {
-            let moved: Vec<bool> = (0..n_points).map(|_| rng.next_u64().is_multiple_of(5)).collect();
+            let moved: Vec<bool> = (0..n_points)
+                .map(|_| rng.next_u64().is_multiple_of(5))
+                .collect();
             for (p, &m) in points.iter_mut().zip(&moved) {
                 if m {
                     *p = DVec3::new(lattice(&mut rng), lattice(&mut rng), lattice(&mut rng));
