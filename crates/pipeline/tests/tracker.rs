@@ -299,7 +299,7 @@ fn advecting(collision_hold: Option<CollisionHold>) -> TrackerConfig {
 
 /// The cap driven through the sphere crosses it without the hold; with it the step's surface
 /// is free of self-intersections, only vertices of the cap held back, the others where the
-/// flow took them; with too few rounds the step fails naming itself and leaves the surface.
+/// flow took them; with too few rounds it stops a wider region, here the whole sphere.
 #[test]
 fn the_collision_hold_pulls_a_crossing_surface_back() {
     let start = sphere();
@@ -353,10 +353,12 @@ fn the_collision_hold_pulls_a_crossing_surface_back() {
         })),
     )
     .expect("tracker");
-    match short.step(&PokeThrough, 0.0, 1.0) {
-        Err(TrackerError::CollisionHold { step: 1, pairs, .. }) => assert!(pairs > 0),
-        other => panic!("expected a collision hold failure, got {other:?}"),
-    }
+    // Past its rounds the hold widens the stopped region until the surface is clean: here
+    // the rings reach round the small sphere, which stays where it started.
+    let report = short.step(&PokeThrough, 0.0, 1.0).expect("widened");
+    let hold = report.collision_hold.expect("hold report");
+    assert!(hold.widened_rings >= 2);
+    assert!(self_intersections(short.surface()).is_clean());
     assert_eq!(short.surface().positions(), start.positions());
-    assert_eq!(short.steps_taken(), 0);
+    assert_eq!(short.steps_taken(), 1);
 }
