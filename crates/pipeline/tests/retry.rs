@@ -403,19 +403,23 @@ fn the_kept_advected_surface_has_its_crowded_edges_collapsed() {
     // Measured: 706 collapses of 1,174 vertices, 1,092 short edges down to 66.
 }
 
+/// A configuration whose every remeshing attempt fails (no ball-property repair on the
+/// pancake) and which then keeps the advected surface, after `max_retries` retries, edited.
+fn keeping(max_retries: usize, edit: impl FnOnce(&mut RemeshingConfig)) -> TrackerConfig {
+    config_with(move |r| {
+        r.retry.max_retries = max_retries;
+        r.remesh.conformation.max_rounds = 0;
+        r.retry.last_resort = LastResort::KeepAdvected;
+        edit(r);
+    })
+}
+
 /// After a step that kept the advected surface, `max_retries_after_kept` bounds the next
 /// step's attempts; the count of kept steps in a row travels in the checkpoint, so a resumed
 /// run takes the same next step, bit for bit. Unset, every step makes all its attempts.
 #[test]
 fn a_step_after_a_kept_one_makes_fewer_attempts() {
-    let config = |after: Option<usize>| {
-        config_with(move |r| {
-            r.retry.max_retries = 2;
-            r.remesh.conformation.max_rounds = 0;
-            r.retry.last_resort = LastResort::KeepAdvected;
-            r.retry.max_retries_after_kept = after;
-        })
-    };
+    let config = |after: Option<usize>| keeping(2, move |r| r.retry.max_retries_after_kept = after);
     let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
     let steps = |after: Option<usize>| {
         let mut tracker = FrontTracker::new(pancake(), config(after)).expect("tracker");
@@ -451,14 +455,8 @@ fn a_step_after_a_kept_one_makes_fewer_attempts() {
 /// leave). The count in a row travels in the checkpoint, so a resumed run skips the same.
 #[test]
 fn kept_steps_back_off_their_attempts() {
-    let config = |backoff: Option<u64>| {
-        config_with(move |r| {
-            r.retry.max_retries = 0;
-            r.remesh.conformation.max_rounds = 0;
-            r.retry.last_resort = LastResort::KeepAdvected;
-            r.retry.attempt_backoff_after_kept = backoff;
-        })
-    };
+    let config =
+        |backoff: Option<u64>| keeping(0, move |r| r.retry.attempt_backoff_after_kept = backoff);
     let field = RigidRotationField::try_new(RigidRotationConfig::default()).expect("field");
     let run = |backoff: Option<u64>, steps: usize| {
         let mut tracker = FrontTracker::new(pancake(), config(backoff)).expect("tracker");
