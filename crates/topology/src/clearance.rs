@@ -22,7 +22,7 @@ use obvhs::aabb::Aabb;
 use obvhs::bvh2::builder::build_bvh2;
 use rayon::prelude::*;
 
-use crate::intersection::conservative_box;
+use crate::intersection::triangle_boxes;
 
 /// Per triangle of `mesh`, the distance to the nearest triangle sharing no vertex with it,
 /// or `radius` when there is none nearer (the search stops there: make it the largest
@@ -37,15 +37,7 @@ pub fn triangle_clearances(mesh: &TriMesh, radius: f64) -> Vec<f64> {
     let in_range = |t: &[u32; 3]| t.iter().all(|&v| (v as usize) < positions.len());
     let corners = |t: usize| -> [DVec3; 3] { triangles[t].map(|v| positions[v as usize]) };
     let usable: Vec<bool> = triangles.iter().map(in_range).collect();
-    let boxes: Vec<Aabb> = (0..triangles.len())
-        .map(|t| {
-            if usable[t] {
-                conservative_box(&corners(t))
-            } else {
-                Aabb::new(glam::Vec3A::splat(f32::MAX), glam::Vec3A::splat(f32::MAX))
-            }
-        })
-        .collect();
+    let boxes = triangle_boxes(mesh, &usable);
     if boxes.is_empty() {
         return Vec::new();
     }

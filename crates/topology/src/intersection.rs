@@ -121,17 +121,7 @@ fn check(mesh: &TriMesh, since: Option<(&IntersectionReport, &[bool])>) -> Inter
         .map(|t| in_range(&triangles[t]) && degenerate.binary_search(&(t as u32)).is_err())
         .collect();
 
-    let boxes: Vec<Aabb> = (0..triangles.len())
-        .map(|t| {
-            if usable[t] {
-                conservative_box(&corners(t))
-            } else {
-                // Far away and empty-ish: never overlaps a usable box by accident of the test
-                // below, which skips unusable triangles anyway.
-                Aabb::new(Vec3A::splat(f32::MAX), Vec3A::splat(f32::MAX))
-            }
-        })
-        .collect();
+    let boxes = triangle_boxes(mesh, &usable);
     if boxes.is_empty() {
         return IntersectionReport {
             pairs: Vec::new(),
@@ -183,6 +173,23 @@ fn check(mesh: &TriMesh, since: Option<(&IntersectionReport, &[bool])>) -> Inter
         pairs.sort_unstable();
     }
     IntersectionReport { pairs, degenerate }
+}
+
+/// Per triangle of `mesh`, an f32 box that contains it ([`conservative_box`]), or, where
+/// `usable` is false, a box far away that callers skip anyway.
+pub(crate) fn triangle_boxes(mesh: &TriMesh, usable: &[bool]) -> Vec<Aabb> {
+    let positions = mesh.positions();
+    mesh.triangles()
+        .iter()
+        .zip(usable)
+        .map(|(t, &usable)| {
+            if usable {
+                conservative_box(&t.map(|v| positions[v as usize]))
+            } else {
+                Aabb::new(Vec3A::splat(f32::MAX), Vec3A::splat(f32::MAX))
+            }
+        })
+        .collect()
 }
 
 /// An f32 box that contains the f64 triangle: each bound rounded outwards.
