@@ -277,21 +277,21 @@ fn by_seed<'a, T: Copy + 'a>(
     for s in 0..n {
         offsets[s + 1] += offsets[s];
     }
+    // Every slot is written once below; any item fills them first (no `Option` per slot,
+    // no second pass to unwrap it).
+    let Some(&filler) = parts.clone().find_map(|part| part.first()) else {
+        return (Vec::new(), offsets);
+    };
     let mut next = offsets.clone();
-    let mut out: Vec<Option<T>> = vec![None; total];
+    let mut out = vec![filler; total];
     for part in parts {
         for item in part {
             let s = seed_of(item) as usize;
-            out[next[s]] = Some(*item);
+            out[next[s]] = *item;
             next[s] += 1;
         }
     }
-    (
-        out.into_iter()
-            .map(|item| item.expect("every slot is filled once"))
-            .collect(),
-        offsets,
-    )
+    (out, offsets)
 }
 
 /// `items` cut into one mutable run per seed at `offsets`.
