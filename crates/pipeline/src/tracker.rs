@@ -17,7 +17,7 @@ use meniscus_mesh::refine::split_long_edges;
 use meniscus_mesh::smooth::SmoothReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
 use meniscus_topology::{IntersectionReport, self_intersections, triangle_clearances};
-use meniscus_volume::{VolumeConfig, VolumeError, VolumeReport, optimise_volume_capped};
+use meniscus_volume::{VolumeConfig, VolumeError, VolumeProblem, VolumeReport};
 use serde::{Deserialize, Serialize};
 
 use crate::collision::hold_collisions;
@@ -998,16 +998,13 @@ fn finish_attempt(
             if inputs.flux_target.is_some() {
                 volume_config.target_volume = inputs.flux_target;
             }
+            // Prepared once for every hold round: the rounds differ only in their caps.
+            let problem = VolumeProblem::new(&mesh, inputs.advected, seeds, inputs.defects)
+                .map_err(|error| TrackerError::Volume { step, error })?;
             let optimise = |caps: &[f64]| {
-                optimise_volume_capped(
-                    &mesh,
-                    inputs.advected,
-                    seeds,
-                    inputs.defects,
-                    caps,
-                    &volume_config,
-                )
-                .map_err(|error| TrackerError::Volume { step, error })
+                problem
+                    .optimise(Some(caps), &volume_config)
+                    .map_err(|error| TrackerError::Volume { step, error })
             };
             let mut caps = match inputs.offset_clearance {
                 None => vec![f64::INFINITY; mesh.vertex_count()],

@@ -94,7 +94,7 @@ pub use local::{
     LocalVolumes, VolumeJacobian, local_volumes, local_volumes_about, local_volumes_with_jacobian,
 };
 pub use optimise::{
-    GlobalVolumeReport, StopReason, VolumeConfig, VolumeFigures, VolumeReport, optimise_volume,
-    optimise_volume_capped, optimise_volume_with_sources,
+    GlobalVolumeReport, StopReason, VolumeConfig, VolumeFigures, VolumeProblem, VolumeReport,
+    optimise_volume, optimise_volume_capped, optimise_volume_with_sources,
 };
 pub use walls::ClosingCounts;

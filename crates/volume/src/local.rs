@@ -209,6 +209,7 @@ pub(crate) fn check_mesh(mesh: &TriMesh, surface: SurfaceRole) -> Result<(), Vol
 
 /// One evaluation of the local volumes of some `S_new` (less the cells' sources when the
 /// evaluator has them).
+#[derive(Clone)]
 pub(crate) struct Evaluation {
     pub volumes: LocalVolumes,
     pub jacobian: Option<VolumeJacobian>,

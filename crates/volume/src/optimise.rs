@@ -307,184 +307,249 @@ fn optimise(
 ) -> Result<(TriMesh, VolumeReport), VolumeError> {
     let start = Instant::now();
     config.validate()?;
-    check_inputs(s_new, s_adv, seeds)?;
-    if let Some(sources) = sources {
-        VolumeError::check_length(
-            "volume sources (one per triangle of S_adv)",
-            s_adv.triangle_count(),
-            sources.len(),
-        )?;
-        if let Some(triangle) = sources.iter().position(|s| !s.is_finite()) {
-            return Err(VolumeError::NonFiniteSource { triangle });
-        }
-    }
-    if let Some(caps) = offset_caps {
-        VolumeError::check_length(
-            "offset caps (one per vertex of S_new)",
-            s_new.vertex_count(),
-            caps.len(),
-        )?;
-        if let Some(vertex) = caps.iter().position(|c| c.is_nan() || *c < 0.0) {
-            return Err(VolumeError::BadOffsetCap {
-                vertex,
-                value: caps[vertex],
-            });
-        }
-    }
-    let normals = s_new.vertex_normals();
-    let geometry = Geometry::of(s_new, &normals, offset_caps, config.max_offset);
-    // The directions vertices move in: a fixed vertex's is zero, so that neither the local
-    // nor the global offset moves it.
-    let normals: Vec<DVec3> = normals
-        .iter()
-        .zip(&geometry.fixed)
-        .map(|(&n, &fixed)| if fixed { DVec3::ZERO } else { n })
-        .collect();
-    let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv), sources)?;
-    let seconds_advected = start.elapsed().as_secs_f64();
-    let mu = config.smoothing;
-    let n = s_new.vertex_count();
-    let x0 = s_new.positions();
+    let problem = VolumeProblem::new(s_new, s_adv, seeds, sources)?;
+    let (mesh, mut report) = problem.optimise(offset_caps, config)?;
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok((mesh, report))
+}
 
-    let mut mesh = s_new.clone();
-    let mut d = vec![0.0; n];
-    let mut ev = evaluator.evaluate(&mesh, Some(&normals))?;
-    let mut evaluations = 1;
-    let before = VolumeFigures::of(&ev);
-    let objective_before = before.sum_of_squares;
-    let mut objective = objective_before;
-    let mut iterations = 0;
-    let mut linear_iterations = 0;
-    let target_rms = config.relative_tolerance * before.rms;
-    let mut stop = StopReason::IterationLimit;
-    let mut trial = s_new.clone();
-    let mut step = vec![0.0; n];
-    let mut d_try = vec![0.0; n];
-    for _ in 0..config.max_iterations {
-        if ev.volumes.rms() <= target_rms {
-            stop = StopReason::Converged;
-            break;
-        }
-        let jacobian = &ev
-            .jacobian
-            .as_ref()
-            .expect("evaluated with the Jacobian")
-            .rows;
-        linear_iterations += gauss_newton_step(
-            jacobian,
-            &ev.volumes.volumes,
-            &d,
-            &geometry,
-            mu,
-            config,
-            &mut step,
-        );
-        let ratio = step
-            .iter()
-            .zip(&geometry.edge_length)
-            .filter(|(_, h)| **h > 0.0)
-            .map(|(s, h)| s.abs() / (config.max_step * h))
-            .fold(0.0, f64::max);
-        if ratio > 1.0 {
-            step.iter_mut().for_each(|s| *s /= ratio);
-        }
-        let predicted = predicted_decrease(
-            jacobian,
-            &ev.volumes.volumes,
-            &d,
-            &step,
-            &geometry,
-            mu,
-            objective,
-        );
-        if predicted <= config.min_relative_decrease * objective {
-            stop = StopReason::Stationary;
-            break;
-        }
-        let mut t = 1.0;
-        let mut accepted = false;
-        for _ in 0..=config.max_halvings {
-            for k in 0..n {
-                let limit = geometry.offset_limit[k];
-                d_try[k] = (d[k] + t * step[k]).clamp(-limit, limit);
+/// A volume optimisation prepared once and run under any number of offset caps: the checked
+/// inputs, the diagram of the seeds on `S_adv` and the local volumes of the unmoved `S_new`,
+/// which do not depend on the caps. A caller that holds more vertices after each run (the
+/// tracker's collision hold) pays for these once.
+pub struct VolumeProblem<'a> {
+    s_new: &'a TriMesh,
+    seeds_len: usize,
+    evaluator: Evaluator<'a>,
+    /// Area-weighted unit normals of `S_new`, before any vertex is held.
+    normals: Vec<DVec3>,
+    /// The local volumes of `S_new` as given, with the Jacobian along every normal.
+    initial: Evaluation,
+    seconds_advected: f64,
+}
+
+impl<'a> VolumeProblem<'a> {
+    /// Checks the inputs and computes the diagrams of `seeds` on `s_adv` and on `s_new`; with
+    /// `sources` (one per triangle of `s_adv`), each cell is aimed at its share of them as in
+    /// [`optimise_volume_with_sources`].
+    ///
+    /// Fails like [`crate::local_volumes`], and when `sources` does not have one finite entry
+    /// per triangle of `s_adv`, naming the triangle.
+    pub fn new(
+        s_new: &'a TriMesh,
+        s_adv: &'a TriMesh,
+        seeds: &[DVec3],
+        sources: Option<&[f64]>,
+    ) -> Result<Self, VolumeError> {
+        let start = Instant::now();
+        check_inputs(s_new, s_adv, seeds)?;
+        if let Some(sources) = sources {
+            VolumeError::check_length(
+                "volume sources (one per triangle of S_adv)",
+                s_adv.triangle_count(),
+                sources.len(),
+            )?;
+            if let Some(triangle) = sources.iter().position(|s| !s.is_finite()) {
+                return Err(VolumeError::NonFiniteSource { triangle });
             }
-            place(&mut trial, x0, &normals, &d_try, 0.0);
-            let ev_try = evaluator.evaluate(&trial, Some(&normals))?;
-            evaluations += 1;
-            let objective_try = ev_try.volumes.sum_of_squares() + mu * geometry.energy(&d_try);
-            if objective_try < objective {
-                std::mem::swap(&mut d, &mut d_try);
-                std::mem::swap(&mut mesh, &mut trial);
-                ev = ev_try;
-                objective = objective_try;
-                accepted = true;
+        }
+        let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv), sources)?;
+        let seconds_advected = start.elapsed().as_secs_f64();
+        let normals = s_new.vertex_normals();
+        // The Jacobian's columns of the vertices a run holds are never read (their steps
+        // are zero), so one evaluation along every normal serves every run.
+        let initial = evaluator.evaluate(s_new, Some(&normals))?;
+        Ok(Self {
+            s_new,
+            seeds_len: seeds.len(),
+            evaluator,
+            normals,
+            initial,
+            seconds_advected,
+        })
+    }
+
+    /// Minimises as [`optimise_volume_capped`] does with the same inputs, caps (`None`: no
+    /// bound beyond [`VolumeConfig::max_offset`]) and configuration, with the same result.
+    /// The report's [`VolumeReport::seconds_advected`] is the preparation's diagram of
+    /// `S_adv`; its [`VolumeReport::seconds`] counts this call only.
+    ///
+    /// Fails on a configuration value out of range, and when `offset_caps` does not have one
+    /// entry per vertex of `S_new` or an entry is NaN or negative, naming the vertex.
+    pub fn optimise(
+        &self,
+        offset_caps: Option<&[f64]>,
+        config: &VolumeConfig,
+    ) -> Result<(TriMesh, VolumeReport), VolumeError> {
+        let start = Instant::now();
+        config.validate()?;
+        if let Some(caps) = offset_caps {
+            VolumeError::check_length(
+                "offset caps (one per vertex of S_new)",
+                self.s_new.vertex_count(),
+                caps.len(),
+            )?;
+            if let Some(vertex) = caps.iter().position(|c| c.is_nan() || *c < 0.0) {
+                return Err(VolumeError::BadOffsetCap {
+                    vertex,
+                    value: caps[vertex],
+                });
+            }
+        }
+        let (s_new, evaluator) = (self.s_new, &self.evaluator);
+        let geometry = Geometry::of(s_new, &self.normals, offset_caps, config.max_offset);
+        // The directions vertices move in: a fixed vertex's is zero, so that neither the
+        // local nor the global offset moves it.
+        let normals: Vec<DVec3> = self
+            .normals
+            .iter()
+            .zip(&geometry.fixed)
+            .map(|(&n, &fixed)| if fixed { DVec3::ZERO } else { n })
+            .collect();
+        let mu = config.smoothing;
+        let n = s_new.vertex_count();
+        let x0 = s_new.positions();
+
+        let mut mesh = s_new.clone();
+        let mut d = vec![0.0; n];
+        let mut ev = self.initial.clone();
+        let mut evaluations = 1;
+        let before = VolumeFigures::of(&ev);
+        let objective_before = before.sum_of_squares;
+        let mut objective = objective_before;
+        let mut iterations = 0;
+        let mut linear_iterations = 0;
+        let target_rms = config.relative_tolerance * before.rms;
+        let mut stop = StopReason::IterationLimit;
+        let mut trial = s_new.clone();
+        let mut step = vec![0.0; n];
+        let mut d_try = vec![0.0; n];
+        for _ in 0..config.max_iterations {
+            if ev.volumes.rms() <= target_rms {
+                stop = StopReason::Converged;
                 break;
             }
-            t *= 0.5;
-        }
-        if !accepted {
-            stop = StopReason::Stalled;
-            break;
-        }
-        iterations += 1;
-    }
-    if stop == StopReason::IterationLimit && ev.volumes.rms() <= target_rms {
-        stop = StopReason::Converged;
-    }
-    let after = VolumeFigures::of(&ev);
-    let (max_offset, max_relative_offset) =
-        d.iter()
-            .zip(&geometry.edge_length)
-            .fold((0.0f64, 0.0f64), |(a, r), (dk, h)| {
-                let rel = if *h > 0.0 { dk.abs() / h } else { 0.0 };
-                (a.max(dk.abs()), r.max(rel))
-            });
-    let global = match config.target_volume {
-        Some(target) => {
-            // A vertex whose cap binds takes no global offset: it moves no farther than
-            // its cap.
-            let global_normals: Vec<DVec3> = normals
+            let jacobian = &ev
+                .jacobian
+                .as_ref()
+                .expect("evaluated with the Jacobian")
+                .rows;
+            linear_iterations += gauss_newton_step(
+                jacobian,
+                &ev.volumes.volumes,
+                &d,
+                &geometry,
+                mu,
+                config,
+                &mut step,
+            );
+            let ratio = step
                 .iter()
-                .zip(&geometry.capped)
-                .map(|(&n, &capped)| if capped { DVec3::ZERO } else { n })
-                .collect();
-            let (offset, newton_iterations) =
-                global_offset(&mesh, &global_normals, target, evaluator.origin());
-            let volume_before = mesh.signed_volume();
-            for (k, p) in mesh.positions_mut().iter_mut().enumerate() {
-                let global = if geometry.capped[k] { 0.0 } else { offset };
-                *p = x0[k] + (d[k] + global) * normals[k];
+                .zip(&geometry.edge_length)
+                .filter(|(_, h)| **h > 0.0)
+                .map(|(s, h)| s.abs() / (config.max_step * h))
+                .fold(0.0, f64::max);
+            if ratio > 1.0 {
+                step.iter_mut().for_each(|s| *s /= ratio);
             }
-            Some(GlobalVolumeReport {
-                target_volume: target,
-                offset,
-                volume_before,
-                volume_after: mesh.signed_volume(),
-                newton_iterations,
-            })
+            let predicted = predicted_decrease(
+                jacobian,
+                &ev.volumes.volumes,
+                &d,
+                &step,
+                &geometry,
+                mu,
+                objective,
+            );
+            if predicted <= config.min_relative_decrease * objective {
+                stop = StopReason::Stationary;
+                break;
+            }
+            let mut t = 1.0;
+            let mut accepted = false;
+            for _ in 0..=config.max_halvings {
+                for k in 0..n {
+                    let limit = geometry.offset_limit[k];
+                    d_try[k] = (d[k] + t * step[k]).clamp(-limit, limit);
+                }
+                place(&mut trial, x0, &normals, &d_try, 0.0);
+                let ev_try = evaluator.evaluate(&trial, Some(&normals))?;
+                evaluations += 1;
+                let objective_try = ev_try.volumes.sum_of_squares() + mu * geometry.energy(&d_try);
+                if objective_try < objective {
+                    std::mem::swap(&mut d, &mut d_try);
+                    std::mem::swap(&mut mesh, &mut trial);
+                    ev = ev_try;
+                    objective = objective_try;
+                    accepted = true;
+                    break;
+                }
+                t *= 0.5;
+            }
+            if !accepted {
+                stop = StopReason::Stalled;
+                break;
+            }
+            iterations += 1;
         }
-        None => None,
-    };
-    let report = VolumeReport {
-        cells: seeds.len(),
-        vertices: n,
-        fixed_vertices: geometry.fixed.iter().filter(|f| **f).count(),
-        iterations,
-        evaluations,
-        linear_iterations,
-        stop,
-        volume_adv: ev.volumes.volume_adv,
-        before,
-        after,
-        objective_before,
-        objective_after: objective,
-        max_offset,
-        max_relative_offset,
-        global,
-        seconds_advected,
-        seconds: start.elapsed().as_secs_f64(),
-    };
-    Ok((mesh, report))
+        if stop == StopReason::IterationLimit && ev.volumes.rms() <= target_rms {
+            stop = StopReason::Converged;
+        }
+        let after = VolumeFigures::of(&ev);
+        let (max_offset, max_relative_offset) =
+            d.iter()
+                .zip(&geometry.edge_length)
+                .fold((0.0f64, 0.0f64), |(a, r), (dk, h)| {
+                    let rel = if *h > 0.0 { dk.abs() / h } else { 0.0 };
+                    (a.max(dk.abs()), r.max(rel))
+                });
+        let global = match config.target_volume {
+            Some(target) => {
+                // A vertex whose cap binds takes no global offset: it moves no farther than
+                // its cap.
+                let global_normals: Vec<DVec3> = normals
+                    .iter()
+                    .zip(&geometry.capped)
+                    .map(|(&n, &capped)| if capped { DVec3::ZERO } else { n })
+                    .collect();
+                let (offset, newton_iterations) =
+                    global_offset(&mesh, &global_normals, target, evaluator.origin());
+                let volume_before = mesh.signed_volume();
+                for (k, p) in mesh.positions_mut().iter_mut().enumerate() {
+                    let global = if geometry.capped[k] { 0.0 } else { offset };
+                    *p = x0[k] + (d[k] + global) * normals[k];
+                }
+                Some(GlobalVolumeReport {
+                    target_volume: target,
+                    offset,
+                    volume_before,
+                    volume_after: mesh.signed_volume(),
+                    newton_iterations,
+                })
+            }
+            None => None,
+        };
+        let report = VolumeReport {
+            cells: self.seeds_len,
+            vertices: n,
+            fixed_vertices: geometry.fixed.iter().filter(|f| **f).count(),
+            iterations,
+            evaluations,
+            linear_iterations,
+            stop,
+            volume_adv: ev.volumes.volume_adv,
+            before,
+            after,
+            objective_before,
+            objective_after: objective,
+            max_offset,
+            max_relative_offset,
+            global,
+            seconds_advected: self.seconds_advected,
+            seconds: start.elapsed().as_secs_f64(),
+        };
+        Ok((mesh, report))
+    }
 }
 
 /// Sets `mesh`'s positions to `x⁰_k + (d_k + offset) n_k`.

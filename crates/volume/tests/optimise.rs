@@ -9,8 +9,8 @@ use glam::DVec3;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{QualityReport, TriMesh};
 use meniscus_volume::{
-    StopReason, VolumeConfig, VolumeError, local_volumes, optimise_volume, optimise_volume_capped,
-    optimise_volume_with_sources,
+    StopReason, VolumeConfig, VolumeError, VolumeProblem, local_volumes, optimise_volume,
+    optimise_volume_capped, optimise_volume_with_sources,
 };
 
 struct Case {
@@ -537,4 +537,38 @@ fn offset_caps_bound_the_vertices_they_name() {
         optimise_volume_capped(&s_new, &s_adv, &seeds, None, &caps[1..], &config),
         Err(VolumeError::LengthMismatch { found, .. }) if found == n - 1
     ));
+}
+
+/// One prepared problem run under several caps, in any order, gives what a fresh call gives
+/// for each, bit for bit: a run leaves nothing behind for the next.
+#[test]
+fn a_prepared_problem_serves_every_set_of_caps() {
+    let s_adv = sphere(1.0, 16);
+    let s_new = sphere(1.0, 4);
+    let seeds = s_new.positions().to_vec();
+    let n = s_new.vertex_count();
+    let config = VolumeConfig {
+        target_volume: Some(s_adv.signed_volume()),
+        ..VolumeConfig::default()
+    };
+    let problem = VolumeProblem::new(&s_new, &s_adv, &seeds, None).unwrap();
+    let free = vec![f64::INFINITY; n];
+    let every_fifth: Vec<f64> = (0..n)
+        .map(|k| if k % 5 == 0 { 0.0 } else { f64::INFINITY })
+        .collect();
+    let small = vec![1e-4; n];
+    for caps in [&free, &every_fifth, &small, &free, &every_fifth] {
+        let (mesh, report) = problem.optimise(Some(caps), &config).unwrap();
+        let (fresh, fresh_report) =
+            optimise_volume_capped(&s_new, &s_adv, &seeds, None, caps, &config).unwrap();
+        assert_eq!(mesh.positions(), fresh.positions());
+        assert_eq!(report.after, fresh_report.after);
+        assert_eq!(report.iterations, fresh_report.iterations);
+        assert_eq!(report.fixed_vertices, fresh_report.fixed_vertices);
+        assert_eq!(report.global, fresh_report.global);
+    }
+    // Without caps it is the plain optimisation.
+    let (mesh, _) = problem.optimise(None, &config).unwrap();
+    let plain = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap().0;
+    assert_eq!(mesh.positions(), plain.positions());
 }
