@@ -235,11 +235,30 @@ pub(crate) fn triangles_intersect(
     tj: [u32; 3],
     b: [DVec3; 3],
 ) -> bool {
-    let shared: Vec<(usize, usize)> = (0..3)
-        .flat_map(|i| (0..3).filter(move |&j| ti[i] == tj[j]).map(move |j| (i, j)))
-        .collect();
+    // The shared corners as (index in ti, index in tj); no allocation on this hot path.
+    let mut shared = [(0usize, 0usize); 9];
+    let mut count = 0;
+    for i in 0..3 {
+        for j in 0..3 {
+            if ti[i] == tj[j] {
+                shared[count] = (i, j);
+                count += 1;
+            }
+        }
+    }
+    let shared = &shared[..count];
     match shared.len() {
         0 => {
+            // A triangle strictly on one side of the other's plane meets it nowhere: each
+            // corner's side is computed once, not once per edge through it.
+            let sides_a = a.map(|p| orient(b[0], b[1], b[2], p));
+            if strictly_one_side(sides_a) {
+                return false;
+            }
+            let sides_b = b.map(|p| orient(a[0], a[1], a[2], p));
+            if strictly_one_side(sides_b) {
+                return false;
+            }
             (0..3).any(|k| segment_meets_triangle(a[k], a[(k + 1) % 3], b))
                 || (0..3).any(|k| segment_meets_triangle(b[k], b[(k + 1) % 3], a))
         }
@@ -275,6 +294,11 @@ pub(crate) fn triangles_intersect(
         }
         _ => true,
     }
+}
+
+/// Whether three orientations are all positive or all negative.
+fn strictly_one_side(sides: [Sign; 3]) -> bool {
+    sides[0] != Sign::Zero && sides[0] == sides[1] && sides[1] == sides[2]
 }
 
 /// Whether the closed segment `[p, q]` meets the closed, non-degenerate triangle `t`.
