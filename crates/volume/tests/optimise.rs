@@ -436,19 +436,26 @@ fn sources_set_the_local_volumes_aimed_at() {
     ));
 }
 
+/// The case of the cap tests: a coarse sphere inside a fine one, the coarse vertices as
+/// seeds, with the global volume constraint.
+fn capped_case() -> (TriMesh, TriMesh, Vec<DVec3>, VolumeConfig) {
+    let s_adv = sphere(1.0, 16);
+    let s_new = sphere(1.0, 4);
+    let seeds = s_new.positions().to_vec();
+    let config = VolumeConfig {
+        target_volume: Some(s_adv.signed_volume()),
+        ..VolumeConfig::default()
+    };
+    (s_new, s_adv, seeds, config)
+}
+
 /// Offset caps: infinite ones change nothing, bit for bit; a vertex capped at 0 stays where it
 /// was, even under the global offset, while the others take up the volume; a positive cap
 /// bounds the offset, the global one included; bad caps are refused, naming the vertex.
 #[test]
 fn offset_caps_bound_the_vertices_they_name() {
-    let s_adv = sphere(1.0, 16);
-    let s_new = sphere(1.0, 4);
-    let seeds = s_new.positions().to_vec();
+    let (s_new, s_adv, seeds, config) = capped_case();
     let n = s_new.vertex_count();
-    let config = VolumeConfig {
-        target_volume: Some(s_adv.signed_volume()),
-        ..VolumeConfig::default()
-    };
     let plain = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap();
     let uncapped = vec![f64::INFINITY; n];
     let same = optimise_volume_capped(&s_new, &s_adv, &seeds, None, &uncapped, &config).unwrap();
@@ -543,14 +550,8 @@ fn offset_caps_bound_the_vertices_they_name() {
 /// for each, bit for bit: a run leaves nothing behind for the next.
 #[test]
 fn a_prepared_problem_serves_every_set_of_caps() {
-    let s_adv = sphere(1.0, 16);
-    let s_new = sphere(1.0, 4);
-    let seeds = s_new.positions().to_vec();
+    let (s_new, s_adv, seeds, config) = capped_case();
     let n = s_new.vertex_count();
-    let config = VolumeConfig {
-        target_volume: Some(s_adv.signed_volume()),
-        ..VolumeConfig::default()
-    };
     let problem = VolumeProblem::new(&s_new, &s_adv, &seeds, None).unwrap();
     let free = vec![f64::INFINITY; n];
     let every_fifth: Vec<f64> = (0..n)
