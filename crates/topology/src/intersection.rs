@@ -238,9 +238,9 @@ pub(crate) fn triangles_intersect(
     // The shared corners as (index in ti, index in tj); no allocation on this hot path.
     let mut shared = [(0usize, 0usize); 9];
     let mut count = 0;
-    for i in 0..3 {
-        for j in 0..3 {
-            if ti[i] == tj[j] {
+    for (i, vi) in ti.iter().enumerate() {
+        for (j, vj) in tj.iter().enumerate() {
+            if vi == vj {
                 shared[count] = (i, j);
                 count += 1;
             }
