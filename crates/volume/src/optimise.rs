@@ -41,12 +41,16 @@ use std::time::Instant;
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::VolumeError;
 use crate::local::{Evaluation, Evaluator, check_inputs, default_origin};
 use crate::sparse::SparseRows;
 use crate::walls::ClosingCounts;
+
+/// Entries per parallel block of the conjugate gradient's vector operations.
+const VECTOR_BLOCK: usize = 4096;
 
 /// Newton iterations at most for the global offset.
 const GLOBAL_NEWTON_ITERATIONS: u32 = 30;
@@ -568,6 +572,11 @@ struct Geometry {
     edge_length: Vec<f64>,
     /// Per vertex: `Σ` of the weights of its edges (the Laplacian's diagonal).
     laplacian_diagonal: Vec<f64>,
+    /// Per vertex, its edges in edge order (`incident[incident_offsets[k]..]`), each as its
+    /// index in `edges` and whether the vertex is the edge's first end: what
+    /// [`Self::add_laplacian`] adds at each vertex, in the order a pass over the edges adds it.
+    incident: Vec<(u32, bool)>,
+    incident_offsets: Vec<usize>,
     /// Vertices that do not move.
     fixed: Vec<bool>,
     /// Largest offset of each vertex: `max_offset` times its mean edge length, or its cap
@@ -616,6 +625,23 @@ impl Geometry {
                 (a, b, w)
             })
             .collect();
+        let mut incident_offsets = vec![0usize; n + 1];
+        for &(a, b, _) in &edges {
+            incident_offsets[a as usize + 1] += 1;
+            incident_offsets[b as usize + 1] += 1;
+        }
+        for k in 0..n {
+            incident_offsets[k + 1] += incident_offsets[k];
+        }
+        let mut fill = incident_offsets.clone();
+        let mut incident = vec![(0u32, false); incident_offsets[n]];
+        for (e, &(a, b, _)) in edges.iter().enumerate() {
+            for (v, first) in [(a, true), (b, false)] {
+                let slot = &mut fill[v as usize];
+                incident[*slot] = (e as u32, first);
+                *slot += 1;
+            }
+        }
         let edge_length: Vec<f64> = (0..n)
             .map(|k| {
                 if degree[k] > 0 {
@@ -644,6 +670,8 @@ impl Geometry {
             edges,
             edge_length,
             laplacian_diagonal,
+            incident,
+            incident_offsets,
             fixed,
             offset_limit,
             capped,
@@ -661,16 +689,29 @@ impl Geometry {
             .sum()
     }
 
-    /// `y += μ L x`.
+    /// `y += μ L x`: at each vertex, the terms of its edges in edge order (the sums a
+    /// sequential pass over the edges makes), vertices in parallel.
     fn add_laplacian(&self, mu: f64, x: &[f64], y: &mut [f64]) {
         if mu == 0.0 {
             return;
         }
-        for &(a, b, w) in &self.edges {
-            let g = mu * w * (x[a as usize] - x[b as usize]);
-            y[a as usize] += g;
-            y[b as usize] -= g;
-        }
+        y.par_chunks_mut(VECTOR_BLOCK)
+            .enumerate()
+            .for_each(|(block, ys)| {
+                for (m, yk) in ys.iter_mut().enumerate() {
+                    let k = block * VECTOR_BLOCK + m;
+                    let range = self.incident_offsets[k]..self.incident_offsets[k + 1];
+                    for &(e, first) in &self.incident[range] {
+                        let (a, b, w) = self.edges[e as usize];
+                        let g = mu * w * (x[a as usize] - x[b as usize]);
+                        if first {
+                            *yk += g;
+                        } else {
+                            *yk -= g;
+                        }
+                    }
+                }
+            });
     }
 }
 
@@ -724,11 +765,15 @@ fn gauss_newton_step(
         jacobian.multiply(x, scratch);
         transpose.multiply(scratch, y);
         geometry.add_laplacian(mu, x, y);
-        for k in 0..n {
-            if !active[k] {
-                y[k] = 0.0;
-            }
-        }
+        y.par_chunks_mut(VECTOR_BLOCK)
+            .zip(active.par_chunks(VECTOR_BLOCK))
+            .for_each(|(ys, act)| {
+                for (yk, &on) in ys.iter_mut().zip(act) {
+                    if !on {
+                        *yk = 0.0;
+                    }
+                }
+            });
     };
     let mut b = vec![0.0; n];
     transpose.multiply(volumes, &mut b);
@@ -742,10 +787,18 @@ fn gauss_newton_step(
     if b_norm == 0.0 {
         return 0;
     }
+    // Element by element (in parallel blocks); the dot products stay sequential sums in
+    // vertex order, so the bits do not depend on the number of threads.
     let precondition = |r: &[f64], z: &mut [f64]| {
-        for k in 0..n {
-            z[k] = if active[k] { r[k] / diagonal[k] } else { 0.0 };
-        }
+        z.par_chunks_mut(VECTOR_BLOCK)
+            .enumerate()
+            .for_each(|(block, zs)| {
+                let first = block * VECTOR_BLOCK;
+                for (m, zk) in zs.iter_mut().enumerate() {
+                    let k = first + m;
+                    *zk = if active[k] { r[k] / diagonal[k] } else { 0.0 };
+                }
+            });
     };
     let mut r = b.clone();
     let mut z = vec![0.0; n];
@@ -761,10 +814,15 @@ fn gauss_newton_step(
             break;
         }
         let alpha = rz / pap;
-        for k in 0..n {
-            step[k] += alpha * p[k];
-            r[k] -= alpha * ap[k];
-        }
+        step.par_chunks_mut(VECTOR_BLOCK)
+            .zip(r.par_chunks_mut(VECTOR_BLOCK))
+            .zip(p.par_chunks(VECTOR_BLOCK).zip(ap.par_chunks(VECTOR_BLOCK)))
+            .for_each(|((steps, rs), (ps, aps))| {
+                for k in 0..steps.len() {
+                    steps[k] += alpha * ps[k];
+                    rs[k] -= alpha * aps[k];
+                }
+            });
         iterations += 1;
         if dot(&r, &r).sqrt() <= config.linear_tolerance * b_norm {
             break;
@@ -773,9 +831,13 @@ fn gauss_newton_step(
         let rz_next = dot(&r, &z);
         let beta = rz_next / rz;
         rz = rz_next;
-        for k in 0..n {
-            p[k] = z[k] + beta * p[k];
-        }
+        p.par_chunks_mut(VECTOR_BLOCK)
+            .zip(z.par_chunks(VECTOR_BLOCK))
+            .for_each(|(ps, zs)| {
+                for (pk, &zk) in ps.iter_mut().zip(zs) {
+                    *pk = zk + beta * *pk;
+                }
+            });
     }
     iterations
 }
