@@ -174,6 +174,21 @@ impl<const D: usize> CvtDomain<D> {
         energy * seeds as f64 / (self.area * self.area)
     }
 
+    /// `seeds` prepared for the kernel with the domain's configuration, moved from the last
+    /// evaluation's when it had as many ([`VoronoiSeeds::moved`]: the same bits as a fresh
+    /// preparation, cheaper when they moved little), for diagrams of seeds near the
+    /// optimiser's result (the conformation check's). The domain keeps its own.
+    pub fn prepared_seeds(&self, seeds: &[Point<D>]) -> Result<VoronoiSeeds<D>, CvtError> {
+        let last = self
+            .last_seeds
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        Ok(match last.as_ref() {
+            Some(previous) if previous.len() == seeds.len() => previous.moved(seeds, &self.rvd)?,
+            _ => VoronoiSeeds::new(seeds, &self.rvd)?,
+        })
+    }
+
     /// One RVD evaluation: mass, centroid, energy and gradient of every cell (with the
     /// density if there is one).
     pub fn evaluate(&self, seeds: &[Point<D>]) -> Result<CvtMoments<D>, CvtError> {

@@ -3,7 +3,9 @@
 //! (meniscus-topology). The front tracker runs it on every advected surface; `cargo xtask
 //! remesh` runs it on a file.
 
+use std::any::Any;
 use std::fmt;
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -11,8 +13,8 @@ use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Dimension, optimis
 use meniscus_mesh::Adjacency;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::quality::{angles_deg, smallest_angle_deg};
-use meniscus_rvd::{Point, RvdConfig, RvdError};
-use meniscus_topology::{ConformationConfig, DualError, FixReport, conform, dual_surface};
+use meniscus_rvd::{Point, RvdConfig, RvdError, VoronoiSeeds};
+use meniscus_topology::{ConformationConfig, DualError, FixReport, conform_prepared, dual_surface};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of one remeshing.
@@ -99,6 +101,10 @@ pub struct Remeshed {
     pub mesh: TriMesh,
     /// The seed of each vertex (its position, on the input surface), for the volume stage.
     pub seeds: Vec<DVec3>,
+    /// [`Remeshed::seeds`] prepared for the kernel by the conformation check's last diagram,
+    /// when its seeds are exactly these (isotropic remeshing, no seed without a dual vertex):
+    /// the volume stage's diagrams then need no preparation of their own.
+    pub prepared_seeds: Option<Arc<VoronoiSeeds<3>>>,
     /// What was done.
     pub report: RemeshReport,
 }
@@ -193,7 +199,12 @@ fn remesh_on<const D: usize>(
         prepare,
         ..RemeshTimings::default()
     };
-    let (mut mesh, mut conformation, cvt) = optimise_and_dualise(
+    let Dualised {
+        mut mesh,
+        mut conformation,
+        cvt,
+        mut prepared,
+    } = optimise_and_dualise(
         domain,
         seeds,
         &config.cvt,
@@ -215,21 +226,31 @@ fn remesh_on<const D: usize>(
         while best_angle < guard.min_angle_deg && guard_rounds.len() < guard.max_rounds {
             guard_rounds.push(best_angle);
             let from = relax_small_angles(latest.as_ref().unwrap_or(&mesh), guard.min_angle_deg);
-            let (m, c, _) =
+            let round =
                 optimise_and_dualise(domain, &from, &resumed, &config.conformation, &mut timings)?;
-            let angle = smallest_angle_deg(&m);
+            let angle = smallest_angle_deg(&round.mesh);
             if angle > best_angle {
                 best_angle = angle;
-                mesh = m;
-                conformation = c;
+                mesh = round.mesh;
+                conformation = round.conformation;
+                prepared = round.prepared;
                 latest = None;
             } else {
-                latest = Some(m);
+                latest = Some(round.mesh);
             }
         }
     }
     // The dual's vertices are the (spatial parts of the) seeds themselves.
     let seeds_out: Vec<DVec3> = mesh.positions().to_vec();
+    let prepared_seeds = prepared
+        .filter(|p| {
+            p.len() == seeds_out.len()
+                && p.points()
+                    .iter()
+                    .zip(&seeds_out)
+                    .all(|(a, b)| *a == b.to_array())
+        })
+        .map(Arc::new);
     let report = RemeshReport {
         cvt,
         conformation,
@@ -242,6 +263,7 @@ fn remesh_on<const D: usize>(
     Ok(Remeshed {
         mesh,
         seeds: seeds_out,
+        prepared_seeds,
         report,
     })
 }
@@ -279,13 +301,28 @@ fn relax_small_angles(mesh: &TriMesh, min_angle_deg: f64) -> Vec<DVec3> {
 
 /// One CVT optimisation from `seeds`, the ball-property repair and the dual, adding their
 /// times to `timings`.
+/// A CVT's dual and what was done to make it.
+struct Dualised {
+    mesh: TriMesh,
+    conformation: FixReport,
+    cvt: CvtReport,
+    /// The conformation check's final seeds prepared, when they are spatial (`D = 3`).
+    prepared: Option<VoronoiSeeds<3>>,
+}
+
+/// `prepared` as seeds of `R^3`, when `D = 3`.
+fn spatial<const D: usize>(prepared: VoronoiSeeds<D>) -> Option<VoronoiSeeds<3>> {
+    let any: Box<dyn Any> = Box::new(prepared);
+    any.downcast::<VoronoiSeeds<3>>().ok().map(|seeds| *seeds)
+}
+
 fn optimise_and_dualise<const D: usize>(
     domain: &CvtDomain<D>,
     seeds: &[DVec3],
     cvt: &CvtConfig,
     conformation: &ConformationConfig,
     timings: &mut RemeshTimings,
-) -> Result<(TriMesh, FixReport, CvtReport), RemeshError> {
+) -> Result<Dualised, RemeshError> {
     let t = Instant::now();
     let (optimised, report) = optimise_on(domain, seeds, cvt)?;
     timings.cvt += t.elapsed().as_secs_f64();
@@ -302,9 +339,10 @@ fn optimise_and_dualise<const D: usize>(
     // The optimiser's seeds lie on the surface; placing them again lifts them in 6-D.
     let mut hints = vec![u32::MAX; as_points.len()];
     let lifted = domain.place_all(&as_points, &mut hints)?;
-    let conformed = conform(
+    // Moved from the seeds of the optimiser's last evaluation, which lie near these.
+    let (conformed, prepared) = conform_prepared(
         domain.surface(),
-        &lifted,
+        domain.prepared_seeds(&lifted)?,
         &RvdConfig::default(),
         conformation,
     )?;
@@ -319,7 +357,12 @@ fn optimise_and_dualise<const D: usize>(
             }
         })?;
     timings.dual += t.elapsed().as_secs_f64();
-    Ok((dual.into_mesh(), conformed.report, report))
+    Ok(Dualised {
+        mesh: dual.into_mesh(),
+        conformation: conformed.report,
+        cvt: report,
+        prepared: spatial(prepared),
+    })
 }
 
 #[cfg(test)]

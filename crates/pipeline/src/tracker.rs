@@ -16,6 +16,7 @@ use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::split_long_edges;
 use meniscus_mesh::smooth::SmoothReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
+use meniscus_rvd::VoronoiSeeds;
 use meniscus_topology::{IntersectionReport, self_intersections, triangle_clearances};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeProblem, VolumeReport};
 use serde::{Deserialize, Serialize};
@@ -885,7 +886,7 @@ fn keep_advected(
         // A collapsed surface has fewer vertices: they are its seeds.
         let seeds = mesh.positions().to_vec();
         let finishing = Instant::now();
-        if let Ok((mesh, done)) = finish_attempt(inputs, None, mesh, &seeds)? {
+        if let Ok((mesh, done)) = finish_attempt(inputs, None, mesh, &seeds, None)? {
             return Ok(KeptSurface {
                 mesh,
                 seconds: (finishing - started).as_secs_f64(),
@@ -900,7 +901,8 @@ fn keep_advected(
         ..*inputs
     };
     let seeds = split.positions().to_vec();
-    let (mesh, done) = finish_attempt(&bare, None, split, &seeds)?.map_err(|(_, error)| error)?;
+    let (mesh, done) =
+        finish_attempt(&bare, None, split, &seeds, None)?.map_err(|(_, error)| error)?;
     Ok(KeptSurface {
         mesh,
         seconds: (finishing - started).as_secs_f64(),
@@ -968,6 +970,7 @@ fn run_attempt(
         Some(remeshed.report),
         remeshed.mesh,
         &remeshed.seeds,
+        remeshed.prepared_seeds.as_deref(),
     )
 }
 
@@ -979,6 +982,7 @@ fn finish_attempt(
     remesh: Option<RemeshReport>,
     mesh: TriMesh,
     seeds: &[DVec3],
+    prepared: Option<&VoronoiSeeds<3>>,
 ) -> Result<Result<(TriMesh, KeptAttempt), Retryable>, TrackerError> {
     let step = inputs.step;
     let started = Instant::now();
@@ -999,8 +1003,16 @@ fn finish_attempt(
                 volume_config.target_volume = inputs.flux_target;
             }
             // Prepared once for every hold round: the rounds differ only in their caps.
-            let problem = VolumeProblem::new(&mesh, inputs.advected, seeds, inputs.defects)
-                .map_err(|error| TrackerError::Volume { step, error })?;
+            let problem = match prepared {
+                Some(prepared) => VolumeProblem::with_prepared_seeds(
+                    &mesh,
+                    inputs.advected,
+                    prepared,
+                    inputs.defects,
+                ),
+                None => VolumeProblem::new(&mesh, inputs.advected, seeds, inputs.defects),
+            }
+            .map_err(|error| TrackerError::Volume { step, error })?;
             let optimise = |caps: &[f64]| {
                 problem
                     .optimise(Some(caps), &volume_config)

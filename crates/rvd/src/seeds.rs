@@ -38,6 +38,14 @@ pub struct VoronoiSeeds<const D: usize> {
     input: Vec<Point<D>>,
 }
 
+impl<const D: usize> std::fmt::Debug for VoronoiSeeds<D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VoronoiSeeds")
+            .field("seeds", &self.input.len())
+            .finish_non_exhaustive()
+    }
+}
+
 impl<const D: usize> VoronoiSeeds<D> {
     /// Prepares `seeds`. Fails on an empty seed set ([`RvdError::NoSeeds`]), a non-finite or
     /// out-of-range seed (naming it), or a bad configuration.

@@ -20,6 +20,7 @@ use std::collections::BTreeSet;
 
 use meniscus_rvd::{
     Combinatorics, Diagram, EdgeSupport, Point, RestrictedVoronoi, RvdConfig, RvdError, Surface,
+    VoronoiSeeds,
 };
 use serde::{Deserialize, Serialize};
 
@@ -337,13 +338,32 @@ pub fn conform<const D: usize>(
     rvd_config: &RvdConfig,
     config: &ConformationConfig,
 ) -> Result<Conformed<D>, RvdError> {
-    let mut seeds = seeds.to_vec();
+    let prepared = VoronoiSeeds::new(seeds, rvd_config)?;
+    conform_prepared(surface, prepared, rvd_config, config).map(|(conformed, _)| conformed)
+}
+
+/// [`conform`] from seeds already prepared for the kernel (their points are the seeds), for
+/// instance moved from an optimiser's last evaluation; also returns the final seeds prepared
+/// ([`Conformed::seeds`]), for diagrams of them on other surfaces. Rounds that insert seeds
+/// prepare theirs with `rvd_config`. The result is [`conform`]'s with the same seeds.
+pub fn conform_prepared<const D: usize>(
+    surface: &Surface<D>,
+    prepared: VoronoiSeeds<D>,
+    rvd_config: &RvdConfig,
+    config: &ConformationConfig,
+) -> Result<(Conformed<D>, VoronoiSeeds<D>), RvdError> {
+    let mut seeds = prepared.points().to_vec();
+    let mut prepared = Some(prepared);
     let mut rounds = Vec::new();
     let mut inserted = InsertionCounts::default();
     let mut diagrams_computed = 0;
     let mut first_counts = None;
     loop {
-        let rvd = RestrictedVoronoi::new(surface, &seeds, rvd_config)?;
+        let current = match prepared.take() {
+            Some(p) => p,
+            None => VoronoiSeeds::new(&seeds, rvd_config)?,
+        };
+        let rvd = RestrictedVoronoi::with_seeds(surface, &current);
         let diagram = rvd.diagram();
         let combinatorics = diagram.combinatorics();
         diagrams_computed += 1;
@@ -359,19 +379,22 @@ pub fn conform<const D: usize>(
         // An empty batch cannot happen for a non-empty violation list (its cells all have
         // pieces); stop rather than recompute the same diagram.
         if batch.is_empty() || check.is_conforming() || rounds.len() >= config.max_rounds {
-            return Ok(Conformed {
-                seeds,
-                combinatorics,
-                report: FixReport {
-                    initial,
-                    remaining: check.counts,
-                    conforming: check.is_conforming(),
-                    rounds,
-                    inserted,
-                    diagrams_computed,
-                    last_check: check,
+            return Ok((
+                Conformed {
+                    seeds,
+                    combinatorics,
+                    report: FixReport {
+                        initial,
+                        remaining: check.counts,
+                        conforming: check.is_conforming(),
+                        rounds,
+                        inserted,
+                        diagrams_computed,
+                        last_check: check,
+                    },
                 },
-            });
+                current,
+            ));
         }
         let mut round = InsertionCounts::default();
         for (rule, point) in batch {

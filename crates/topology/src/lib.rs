@@ -21,7 +21,7 @@ pub mod intersection;
 pub use clearance::triangle_clearances;
 pub use conformation::{
     ConformationConfig, ConformationReport, Conformed, FixReport, InsertionCounts, InsertionRule,
-    RoundReport, Violation, ViolationCounts, check_conformation, conform,
+    RoundReport, Violation, ViolationCounts, check_conformation, conform, conform_prepared,
 };
 pub use dual::{DualError, DualSurface, dual_surface};
 pub use intersection::{IntersectionReport, self_intersections, self_intersections_after_moves};

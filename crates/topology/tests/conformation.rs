@@ -8,10 +8,12 @@ use common::*;
 use glam::DVec3;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_mesh::{SurfaceMeasures, TriMesh};
-use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface, lift_seeds, spatial_part};
+use meniscus_rvd::{
+    Point, RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds, lift_seeds, spatial_part,
+};
 use meniscus_topology::{
-    ConformationConfig, Violation, ViolationCounts, check_conformation, conform, dual_surface,
-    self_intersections,
+    ConformationConfig, Violation, ViolationCounts, check_conformation, conform, conform_prepared,
+    dual_surface, self_intersections,
 };
 
 /// Checks the violations of the diagram of `seeds` on `mesh` against `expected` (in the
@@ -73,6 +75,30 @@ fn check_fix_in<const D: usize>(
         &ConformationConfig::default(),
     )
     .expect("conform");
+    // From seeds prepared by moving a nearby set (with spare neighbours, as an optimiser
+    // keeps them), the same result, and the final seeds prepared.
+    let spared = RvdConfig {
+        spare_neighbours: 12,
+        ..RvdConfig::default()
+    };
+    let nearby: Vec<Point<D>> = seeds
+        .iter()
+        .map(|p| std::array::from_fn(|d| p[d] * (1.0 + 1e-7)))
+        .collect();
+    let prepared = VoronoiSeeds::new(&nearby, &spared)
+        .and_then(|n| n.moved(seeds, &spared))
+        .expect("prepare");
+    let (again, last) = conform_prepared(
+        surface,
+        prepared,
+        &RvdConfig::default(),
+        &ConformationConfig::default(),
+    )
+    .expect("conform");
+    assert_eq!(again.seeds, fixed.seeds, "{name}");
+    assert_eq!(again.combinatorics, fixed.combinatorics, "{name}");
+    assert_eq!(again.report, fixed.report, "{name}");
+    assert_eq!(last.points(), fixed.seeds.as_slice(), "{name}");
     let r = &fixed.report;
     assert!(
         before(&r.initial),

@@ -219,7 +219,7 @@ pub(crate) struct Evaluation {
 pub(crate) struct Evaluator<'a> {
     seeds: Vec<DVec3>,
     /// The seeds prepared once for the diagrams on `S_adv` and on every moved `S_new`.
-    prepared: VoronoiSeeds<3>,
+    prepared: Prepared<'a>,
     origin: DVec3,
     adv: Vec<CellSide>,
     adv_mesh: &'a TriMesh,
@@ -247,11 +247,28 @@ impl<'a> Evaluator<'a> {
                     source,
                 }
             })?;
+        Self::with_prepared(s_adv, Prepared::Owned(Box::new(prepared)), origin, sources)
+    }
+
+    /// [`Self::new`] with the seeds already prepared (their points are the seeds).
+    pub fn with_prepared(
+        s_adv: &'a TriMesh,
+        prepared: Prepared<'a>,
+        origin: DVec3,
+        sources: Option<&[f64]>,
+    ) -> Result<Self, VolumeError> {
+        let seeds: Vec<DVec3> = prepared
+            .get()
+            .points()
+            .iter()
+            .map(|&p| DVec3::from_array(p))
+            .collect();
+        let seeds = seeds.as_slice();
         let adv = surface_cells(
             s_adv,
             SurfaceRole::Advected,
             seeds,
-            &prepared,
+            prepared.get(),
             origin,
             None,
             sources,
@@ -299,7 +316,7 @@ impl<'a> Evaluator<'a> {
             s_new,
             SurfaceRole::New,
             &self.seeds,
-            &self.prepared,
+            self.prepared.get(),
             self.origin,
             jacobian_input.as_ref(),
             None,
@@ -416,6 +433,21 @@ impl<'a> Evaluator<'a> {
             });
         }
         (value, walls, counts, between)
+    }
+}
+
+/// The seeds of an [`Evaluator`], prepared for the kernel: its own, or a caller's.
+pub(crate) enum Prepared<'a> {
+    Owned(Box<VoronoiSeeds<3>>),
+    Borrowed(&'a VoronoiSeeds<3>),
+}
+
+impl Prepared<'_> {
+    fn get(&self) -> &VoronoiSeeds<3> {
+        match self {
+            Prepared::Owned(seeds) => seeds,
+            Prepared::Borrowed(seeds) => seeds,
+        }
     }
 }
 

@@ -41,11 +41,12 @@ use std::time::Instant;
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
+use meniscus_rvd::VoronoiSeeds;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::VolumeError;
-use crate::local::{Evaluation, Evaluator, check_inputs, default_origin};
+use crate::local::{Evaluation, Evaluator, Prepared, check_inputs, default_origin};
 use crate::sparse::SparseRows;
 use crate::walls::ClosingCounts;
 
@@ -345,6 +346,33 @@ impl<'a> VolumeProblem<'a> {
         seeds: &[DVec3],
         sources: Option<&[f64]>,
     ) -> Result<Self, VolumeError> {
+        Self::build(s_new, s_adv, seeds, None, sources)
+    }
+
+    /// [`Self::new`] with the seeds already prepared for the kernel (their points are the
+    /// seeds), for instance by the conformation check of the remeshing that made `s_new`:
+    /// the same result, without preparing them again.
+    pub fn with_prepared_seeds(
+        s_new: &'a TriMesh,
+        s_adv: &'a TriMesh,
+        prepared: &'a VoronoiSeeds<3>,
+        sources: Option<&[f64]>,
+    ) -> Result<Self, VolumeError> {
+        let seeds: Vec<DVec3> = prepared
+            .points()
+            .iter()
+            .map(|&p| DVec3::from_array(p))
+            .collect();
+        Self::build(s_new, s_adv, &seeds, Some(prepared), sources)
+    }
+
+    fn build(
+        s_new: &'a TriMesh,
+        s_adv: &'a TriMesh,
+        seeds: &[DVec3],
+        prepared: Option<&'a VoronoiSeeds<3>>,
+        sources: Option<&[f64]>,
+    ) -> Result<Self, VolumeError> {
         let start = Instant::now();
         check_inputs(s_new, s_adv, seeds)?;
         if let Some(sources) = sources {
@@ -357,7 +385,13 @@ impl<'a> VolumeProblem<'a> {
                 return Err(VolumeError::NonFiniteSource { triangle });
             }
         }
-        let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv), sources)?;
+        let origin = default_origin(s_new, s_adv);
+        let evaluator = match prepared {
+            Some(prepared) => {
+                Evaluator::with_prepared(s_adv, Prepared::Borrowed(prepared), origin, sources)?
+            }
+            None => Evaluator::new(s_adv, seeds, origin, sources)?,
+        };
         let seconds_advected = start.elapsed().as_secs_f64();
         let normals = s_new.vertex_normals();
         // The Jacobian's columns of the vertices a run holds are never read (their steps

@@ -8,6 +8,7 @@ use common::*;
 use glam::DVec3;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{QualityReport, TriMesh};
+use meniscus_rvd::{RvdConfig, VoronoiSeeds};
 use meniscus_volume::{
     StopReason, VolumeConfig, VolumeError, VolumeProblem, local_volumes, optimise_volume,
     optimise_volume_capped, optimise_volume_with_sources,
@@ -568,6 +569,15 @@ fn a_prepared_problem_serves_every_set_of_caps() {
         assert_eq!(report.fixed_vertices, fresh_report.fixed_vertices);
         assert_eq!(report.global, fresh_report.global);
     }
+    // With the seeds prepared by the caller, the same.
+    let points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
+    let prepared = VoronoiSeeds::new(&points, &RvdConfig::default()).unwrap();
+    let shared = VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, None).unwrap();
+    let (mesh, report) = shared.optimise(Some(&every_fifth), &config).unwrap();
+    let (fresh, fresh_report) =
+        optimise_volume_capped(&s_new, &s_adv, &seeds, None, &every_fifth, &config).unwrap();
+    assert_eq!(mesh.positions(), fresh.positions());
+    assert_eq!(report.after, fresh_report.after);
     // Without caps it is the plain optimisation.
     let (mesh, _) = problem.optimise(None, &config).unwrap();
     let plain = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap().0;
