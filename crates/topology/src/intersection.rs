@@ -355,3 +355,42 @@ fn segments_meet_2d(p: DVec3, q: DVec3, r: DVec3, s: DVec3, axis: usize) -> bool
         || (d3 == Sign::Zero && within(p, q, r))
         || (d4 == Sign::Zero && within(p, q, s))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use meniscus_mesh::rng::SplitMix64;
+
+    /// Two triangles sharing no vertex are decided as the six edge-against-triangle tests
+    /// alone decide them, with the rejection of a triangle wholly on one side of the other's
+    /// plane first: on a coarse lattice, where corners on the other's plane, touching edges
+    /// and coplanar pairs are common.
+    #[test]
+    fn the_plane_side_rejection_agrees_with_the_edge_tests() {
+        let mut rng = SplitMix64::new(11);
+        let mut corner = || {
+            let mut q = || (rng.uniform(0.0, 4.0).floor()) / 4.0;
+            DVec3::new(q(), q(), q())
+        };
+        let (mut meeting, mut apart) = (0, 0);
+        for _ in 0..20_000 {
+            let a = [corner(), corner(), corner()];
+            let b = [corner(), corner(), corner()];
+            if is_degenerate(a) || is_degenerate(b) {
+                continue;
+            }
+            let edges = (0..3).any(|k| segment_meets_triangle(a[k], a[(k + 1) % 3], b))
+                || (0..3).any(|k| segment_meets_triangle(b[k], b[(k + 1) % 3], a));
+            assert_eq!(
+                triangles_intersect([0, 1, 2], a, [3, 4, 5], b),
+                edges,
+                "{a:?} {b:?}"
+            );
+            if edges { meeting += 1 } else { apart += 1 }
+        }
+        assert!(
+            meeting > 1000 && apart > 1000,
+            "{meeting} meeting, {apart} apart"
+        );
+    }
+}
