@@ -16,6 +16,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use meniscus_cvt::Dimension;
+use meniscus_fields::FieldSpec;
 use meniscus_mesh::generators::icosphere_with_edge;
 use meniscus_mesh::{Openness, TriMesh};
 use meniscus_pipeline::Sizing;
@@ -395,9 +396,14 @@ fn make_quick(scenario: &mut Scenario) {
 }
 
 /// Symmetric Hausdorff distance at the last step to the exact initial shape, relative to its
-/// radius: the flows of Enright and the rotation return every point to where it started.
+/// radius, for the flows that return every point to where it started by then (Enright's
+/// after whole periods, the rotation after whole turns); `None` for the others, where the
+/// distance would measure how far the flow went, not an error.
 fn shape_error(scenario: &Scenario, initial: &TriMesh, last: Option<&TriMesh>) -> Option<f64> {
     let last = last?;
+    if !returns_to_start(scenario) {
+        return None;
+    }
     let (reference, scale) = match &scenario.surface {
         // The exact sphere, approximated by a geodesic sphere far finer than the mesh.
         SurfaceSpec::Sphere {
@@ -413,6 +419,26 @@ fn shape_error(scenario: &Scenario, initial: &TriMesh, last: Option<&TriMesh>) -
     };
     hausdorff_distance(last, &reference).ok().map(|d| d / scale)
 }
+
+/// Whether the scenario's flow has returned every point to its start at the end of the run:
+/// a whole number of Enright periods, or of turns of a rigid rotation (to a relative
+/// [`WHOLE_CYCLES_TOLERANCE`]).
+fn returns_to_start(scenario: &Scenario) -> bool {
+    let duration = scenario.dt * scenario.steps as f64;
+    let cycles = match &scenario.field {
+        FieldSpec::Enright(config) => duration / config.period,
+        FieldSpec::RigidRotation(config) => {
+            duration * config.angular_velocity.abs() / std::f64::consts::TAU
+        }
+        _ => return false,
+    };
+    cycles >= 1.0 - WHOLE_CYCLES_TOLERANCE
+        && (cycles - cycles.round()).abs() <= WHOLE_CYCLES_TOLERANCE * cycles
+}
+
+/// Relative tolerance of [`returns_to_start`] on the number of cycles (far above the rounding
+/// of `dt · steps`, far below one step of any scenario).
+const WHOLE_CYCLES_TOLERANCE: f64 = 1e-9;
 
 /// The row whose time is nearest to `time` (the first of equally near ones).
 fn row_near(rows: &[MetricsRow], time: f64) -> Option<&MetricsRow> {
@@ -601,4 +627,32 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
     let path = out.join("report.md");
     meniscus_io::write_atomic(&path, md.as_bytes()).map_err(|e| e.to_string())?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    /// The shape error is measured where the flow brings the surface back: Enright's whole
+    /// period and the rotation's whole turn, not the curl-noise flows, nor half a period.
+    #[test]
+    fn only_returning_flows_have_a_shape_error() {
+        let dir = workspace_root().join("fixtures/scenarios");
+        let load = |name: &str| {
+            Scenario::load(&dir.join(format!("{name}.ron"))).unwrap_or_else(|e| panic!("{e}"))
+        };
+        for (name, returns) in [
+            ("enright", true),
+            ("rotation", true),
+            ("curl-noise", false),
+            ("curl-noise-3d", false),
+            ("merge", false),
+        ] {
+            assert_eq!(returns_to_start(&load(name)), returns, "{name}");
+        }
+        let mut half = load("enright");
+        half.steps /= 2;
+        assert!(!returns_to_start(&half));
+    }
 }
