@@ -299,8 +299,6 @@ fn relax_small_angles(mesh: &TriMesh, min_angle_deg: f64) -> Vec<DVec3> {
     moved
 }
 
-/// One CVT optimisation from `seeds`, the ball-property repair and the dual, adding their
-/// times to `timings`.
 /// A CVT's dual and what was done to make it.
 struct Dualised {
     mesh: TriMesh,
@@ -316,6 +314,8 @@ fn spatial<const D: usize>(prepared: VoronoiSeeds<D>) -> Option<VoronoiSeeds<3>>
     any.downcast::<VoronoiSeeds<3>>().ok().map(|seeds| *seeds)
 }
 
+/// One CVT optimisation from `seeds`, the ball-property repair and the dual, adding their
+/// times to `timings`.
 fn optimise_and_dualise<const D: usize>(
     domain: &CvtDomain<D>,
     seeds: &[DVec3],
