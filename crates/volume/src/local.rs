@@ -247,23 +247,23 @@ impl<'a> Evaluator<'a> {
                     source,
                 }
             })?;
-        Self::with_prepared(s_adv, Prepared::Owned(Box::new(prepared)), origin, sources)
+        Self::with_prepared(
+            s_adv,
+            seeds,
+            Prepared::Owned(Box::new(prepared)),
+            origin,
+            sources,
+        )
     }
 
-    /// [`Self::new`] with the seeds already prepared (their points are the seeds).
+    /// [`Self::new`] with `seeds` already prepared (`prepared`, whose points they are).
     pub fn with_prepared(
         s_adv: &'a TriMesh,
+        seeds: &[DVec3],
         prepared: Prepared<'a>,
         origin: DVec3,
         sources: Option<&[f64]>,
     ) -> Result<Self, VolumeError> {
-        let seeds: Vec<DVec3> = prepared
-            .get()
-            .points()
-            .iter()
-            .map(|&p| DVec3::from_array(p))
-            .collect();
-        let seeds = seeds.as_slice();
         let adv = surface_cells(
             s_adv,
             SurfaceRole::Advected,

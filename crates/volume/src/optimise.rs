@@ -387,9 +387,13 @@ impl<'a> VolumeProblem<'a> {
         }
         let origin = default_origin(s_new, s_adv);
         let evaluator = match prepared {
-            Some(prepared) => {
-                Evaluator::with_prepared(s_adv, Prepared::Borrowed(prepared), origin, sources)?
-            }
+            Some(prepared) => Evaluator::with_prepared(
+                s_adv,
+                seeds,
+                Prepared::Borrowed(prepared),
+                origin,
+                sources,
+            )?,
             None => Evaluator::new(s_adv, seeds, origin, sources)?,
         };
         let seconds_advected = start.elapsed().as_secs_f64();
