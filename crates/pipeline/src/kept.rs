@@ -5,7 +5,8 @@
 //! A collapse, a flip or a smoothing move changes the surface a little (by up to a collapsed
 //! edge, or the height of the tetrahedron on a flipped one); on a sheet thinner than that, it
 //! can cross the other side. Where the acceptance refuses crossings, the refined surface is checked (exactly), the
-//! corners of its crossing and degenerate triangles are spared, and the refinement starts over
+//! corners of its crossing and degenerate triangles are spared (from round
+//! [`RING_SPARING_FROM_ROUND`] on, with their neighbours), and the refinement starts over
 //! from the split surface without touching them, up to [`MAX_SPARING_ROUNDS`] times. A spared
 //! vertex is named by its position before the smoothing (which keeps the vertices' indices),
 //! which neither collapses nor flips change; a position two vertices share spares both. The split surface moves no point of the advected one, so it needs no
@@ -24,7 +25,12 @@ use crate::config::SelfIntersectionCheck;
 use crate::tracker::KeptFilter;
 
 /// Refinements after the first, each sparing the corners of the crossings the one before made.
-pub(crate) const MAX_SPARING_ROUNDS: usize = 4;
+pub(crate) const MAX_SPARING_ROUNDS: usize = 8;
+
+/// The sparing round from which the neighbours of each crossing's corners are spared too. On
+/// a sheet thinner than an edge, sparing the corners alone moves the crossings next door: at
+/// step 381 of the curl-noise run, 10,909 crossing pairs fell to 15, not 0, in four rounds.
+pub(crate) const RING_SPARING_FROM_ROUND: usize = 2;
 
 /// What the refinement asks for.
 #[derive(Clone, Copy)]
@@ -63,7 +69,7 @@ pub(crate) fn refine_kept(
     }
     let step = refinement.step;
     let mut spared_positions: HashSet<[u64; 3]> = HashSet::new();
-    for _ in 0..=MAX_SPARING_ROUNDS {
+    for round in 0..=MAX_SPARING_ROUNDS {
         let mask = |mesh: &TriMesh| -> Option<Vec<bool>> {
             (!spared_positions.is_empty()).then(|| {
                 mesh.positions()
@@ -124,6 +130,7 @@ pub(crate) fn refine_kept(
                 smoothing,
             }));
         };
+        let mut corners = vec![false; mesh.vertex_count()];
         let crossing = found
             .pairs
             .iter()
@@ -131,7 +138,20 @@ pub(crate) fn refine_kept(
             .chain(found.degenerate.iter().copied());
         for t in crossing {
             for v in mesh.triangles()[t as usize] {
-                spared_positions.insert(bits(unsmoothed[v as usize]));
+                corners[v as usize] = true;
+            }
+        }
+        // The round's next sparing: the corners, or (from `RING_SPARING_FROM_ROUND`) the
+        // corners of every triangle that has one.
+        let ring = round + 1 >= RING_SPARING_FROM_ROUND;
+        for triangle in mesh.triangles() {
+            let touches = triangle.iter().any(|&v| corners[v as usize]);
+            if touches {
+                for &v in triangle {
+                    if ring || corners[v as usize] {
+                        spared_positions.insert(bits(unsmoothed[v as usize]));
+                    }
+                }
             }
         }
     }
