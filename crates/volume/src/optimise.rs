@@ -85,6 +85,14 @@ pub struct VolumeConfig {
     /// Stop once a Gauss–Newton step would lower the objective (its quadratic model) by less
     /// than this fraction; in `[0, 1)`. Default `1e-4`.
     pub min_relative_decrease: f64,
+    /// Stop once an accepted Gauss–Newton step lowered the objective by less than this
+    /// fraction of its value before the step; in `[0, 1)`. Default 0: off. Where the model
+    /// is poor (vertices held at their caps, sheared triangles) the predicted decrease stays
+    /// large while each further step, after its halvings, buys a few per cent: on a kept
+    /// curl-noise surface (step 381, 124,450 vertices, half of them capped) the first step
+    /// took the objective from 7.01e-8 to 5.78e-8, the next two to 5.66e-8 and 5.65e-8, for
+    /// 2 and 5 more evaluations, and the fourth found no decrease in 5.
+    pub min_relative_progress: f64,
     /// Conjugate-gradient iterations per Gauss–Newton step at most (`≥ 1`). Default 200.
     pub linear_max_iterations: u32,
     /// Relative residual at which conjugate gradients stop; in `(0, 1)`. Default `1e-8`.
@@ -105,6 +113,7 @@ impl Default for VolumeConfig {
             max_offset: 0.25,
             max_halvings: 4,
             min_relative_decrease: 1e-4,
+            min_relative_progress: 0.0,
             linear_max_iterations: 200,
             linear_tolerance: 1e-8,
             target_volume: None,
@@ -121,6 +130,9 @@ impl VolumeConfig {
         }
         if !(0.0..1.0).contains(&self.min_relative_decrease) {
             return bad("min_relative_decrease", "in [0, 1)");
+        }
+        if !(0.0..1.0).contains(&self.min_relative_progress) {
+            return bad("min_relative_progress", "in [0, 1)");
         }
         if !(self.smoothing >= 0.0 && self.smoothing.is_finite()) {
             return bad("smoothing", "finite and >= 0");
@@ -158,6 +170,9 @@ pub enum StopReason {
     Stationary,
     /// No step along the Gauss–Newton direction decreased the objective.
     Stalled,
+    /// The last step lowered the objective by less than
+    /// [`VolumeConfig::min_relative_progress`] of its value.
+    SlowProgress,
 }
 
 /// The local volumes at one state, as reported.
@@ -509,6 +524,7 @@ impl<'a> VolumeProblem<'a> {
             }
             let mut t = 1.0;
             let mut accepted = false;
+            let mut progress = 0.0;
             for _ in 0..=config.max_halvings {
                 for k in 0..n {
                     let limit = geometry.offset_limit[k];
@@ -519,6 +535,7 @@ impl<'a> VolumeProblem<'a> {
                 evaluations += 1;
                 let objective_try = ev_try.volumes.sum_of_squares() + mu * geometry.energy(&d_try);
                 if objective_try < objective {
+                    progress = (objective - objective_try) / objective;
                     std::mem::swap(&mut d, &mut d_try);
                     std::mem::swap(&mut mesh, &mut trial);
                     ev = ev_try;
@@ -533,6 +550,10 @@ impl<'a> VolumeProblem<'a> {
                 break;
             }
             iterations += 1;
+            if progress < config.min_relative_progress && ev.volumes.rms() > target_rms {
+                stop = StopReason::SlowProgress;
+                break;
+            }
         }
         if stop == StopReason::IterationLimit && ev.volumes.rms() <= target_rms {
             stop = StopReason::Converged;

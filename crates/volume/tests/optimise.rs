@@ -267,6 +267,38 @@ fn configuration_limits_hold() {
 }
 
 #[test]
+fn slow_progress_stops_after_the_step_that_made_it() {
+    let s_adv = sphere(1.0, 12);
+    let s_new = sphere(1.0, 3);
+    let seeds = s_new.positions().to_vec();
+    let run = |max_iterations, min_relative_progress| {
+        let config = VolumeConfig {
+            max_iterations,
+            min_relative_progress,
+            relative_tolerance: 0.0,
+            ..VolumeConfig::default()
+        };
+        optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap()
+    };
+    // Unbounded, the minimisation makes several steps, each lowering the objective.
+    let (_, free) = run(10, 0.0);
+    assert!(free.iterations >= 2, "{free:?}");
+    // Asking every step for more progress than any makes stops after the first, which is
+    // the first of the unbounded run: the same surface as one iteration.
+    let (slow, report) = run(10, 1.0 - 1e-12);
+    assert_eq!(report.stop, StopReason::SlowProgress);
+    assert_eq!(report.iterations, 1);
+    let (one, one_report) = run(1, 0.0);
+    assert_eq!(slow, one);
+    assert_eq!(report.objective_after, one_report.objective_after);
+    assert!(report.objective_after < report.objective_before);
+    // A threshold no step falls below changes nothing.
+    let (_, none) = run(10, 1e-300);
+    assert_eq!((none.iterations, none.stop), (free.iterations, free.stop));
+    assert_eq!(none.objective_after, free.objective_after);
+}
+
+#[test]
 fn configuration_reads_and_validates() {
     let config: VolumeConfig =
         ron::from_str("(max_iterations: 7, target_volume: Some(2.5))").unwrap();
@@ -279,7 +311,7 @@ fn configuration_reads_and_validates() {
         ron::from_str::<VolumeConfig>(&text).unwrap(),
         VolumeConfig::default()
     );
-    let bad: [(&str, VolumeConfig); 8] = [
+    let bad: [(&str, VolumeConfig); 9] = [
         (
             "relative_tolerance",
             VolumeConfig {
@@ -319,6 +351,13 @@ fn configuration_reads_and_validates() {
             "linear_max_iterations",
             VolumeConfig {
                 linear_max_iterations: 0,
+                ..Default::default()
+            },
+        ),
+        (
+            "min_relative_progress",
+            VolumeConfig {
+                min_relative_progress: 1.0,
                 ..Default::default()
             },
         ),
