@@ -259,7 +259,8 @@ pub struct RemeshRetry {
     /// [`meniscus_mesh::flip::flip_edges`]). A collapse or a flip moves the surface (by up
     /// to the height of the tetrahedron on a flipped edge) and can cross a sheet nearer than
     /// that: where the acceptance refuses crossings, the refinement is redone sparing the
-    /// corners of the triangles that crossed, up to four times. The refined surface goes
+    /// corners of the triangles that crossed (from the third try on, their neighbours too),
+    /// up to eight times. The refined surface goes
     /// through the volume stage and the acceptance checks first; when it is refused, or still
     /// crossed itself, the split surface is tried as without them. The flow shears the kept
     /// triangles step after step; the flips let their edges follow the shear.
