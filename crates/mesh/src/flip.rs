@@ -12,9 +12,11 @@
 //!
 //! Each flip strictly raises the smaller of the two smallest angles it replaces, so the
 //! sorted list of the triangles' smallest angles rises with every flip and the passes end;
-//! [`MAX_PASSES`] bounds them all the same.
+//! [`MAX_PASSES`] bounds them all the same. A pass after the first visits only the edges
+//! whose decision may have changed since the pass before, which flips what a visit of every
+//! edge would (a test compares the two).
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -72,22 +74,54 @@ pub fn flip_edges(
     config: &FlipConfig,
     spared: Option<&[bool]>,
 ) -> Result<(TriMesh, FlipReport), FilterError> {
+    flip_edges_revisiting(mesh, config, spared, Revisit::Changed)
+}
+
+/// Which edges a pass after the first visits.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Revisit {
+    /// Those whose decision may have changed (see [`flip_edges_revisiting`]).
+    Changed,
+    /// Every edge, as the definition has it: the tests' reference.
+    #[cfg_attr(not(test), allow(dead_code))]
+    Every,
+}
+
+fn flip_edges_revisiting(
+    mesh: &TriMesh,
+    config: &FlipConfig,
+    spared: Option<&[bool]>,
+    revisit: Revisit,
+) -> Result<(TriMesh, FlipReport), FilterError> {
     let min_cos = normal_bound_cos(config.max_normal_angle_deg)?;
     check_spared(spared, mesh.vertex_count())?;
     let is_spared = |v: u32| spared.is_some_and(|mask| mask[v as usize]);
-    let (mut positions, mut triangles) = mesh.clone().into_parts();
+    let adjacency = Adjacency::try_new(mesh)?;
+    let (positions, mut triangles) = mesh.clone().into_parts();
+    let mut edges = EdgeTriangles::of(&adjacency);
+    // A pass visits, in lexicographic order, the edges whose decision may have changed since
+    // the pass before: the first pass all of them, a later one the edges of the triangles the
+    // last pass flipped and the edges it refused because their new diagonal was an edge then.
+    // Every other edge keeps its two triangles (positions never change), so it is refused
+    // again for the same reason: visiting only these gives the flips a visit of every edge
+    // gives, in the same order.
+    let mut visit: Vec<[u32; 2]> = adjacency.edges().to_vec();
     let mut report = FlipReport::default();
-    let mut created: HashSet<[u32; 2]> = HashSet::new();
+    let mut touched = vec![false; triangles.len()];
+    let mut touched_list: Vec<usize> = Vec::new();
+    let mut removed: HashSet<[u32; 2]> = HashSet::new();
+    let mut diagonal_taken: Vec<[u32; 2]> = Vec::new();
     while report.passes < MAX_PASSES {
         report.passes += 1;
-        let current = TriMesh::new_unchecked(positions, triangles);
-        let adjacency = Adjacency::try_new(&current)?;
         let flips_before = report.flips;
-        let (positions_now, mut triangles_now) = current.into_parts();
-        let mut touched = vec![false; triangles_now.len()];
-        created.clear();
-        for (e, &[a, b]) in adjacency.edges().iter().enumerate() {
-            let [Some(s), Some(t)] = adjacency.edge_triangles(e) else {
+        for &t in &touched_list {
+            touched[t] = false;
+        }
+        touched_list.clear();
+        removed.clear();
+        diagonal_taken.clear();
+        for &[a, b] in &visit {
+            let Some([s, t]) = edges.triangles(a, b) else {
                 continue;
             };
             let (s, t) = (s as usize, t as usize);
@@ -95,25 +129,28 @@ pub fn flip_edges(
                 continue;
             }
             // Name the quad: `abc` holds `a -> b`, `bad` holds `b -> a`.
-            let (a, b, c) = match third_after(triangles_now[s], a, b) {
+            let (a, b, c) = match third_after(triangles[s], a, b) {
                 Some(c) => (a, b, c),
-                None => match third_after(triangles_now[s], b, a) {
+                None => match third_after(triangles[s], b, a) {
                     Some(c) => (b, a, c),
-                    // The adjacency's triangles hold their edges: not reached.
+                    // The edge map's triangles hold their edges: not reached.
                     None => continue,
                 },
             };
-            let Some(d) = third_after(triangles_now[t], b, a) else {
+            let Some(d) = third_after(triangles[t], b, a) else {
                 // Two triangles with `a -> b`: not oriented, so not flipped.
                 continue;
             };
             if c == d || [a, b, c, d].into_iter().any(is_spared) {
                 continue;
             }
-            if has_edge(&adjacency, &created, c, d) {
+            // An edge now, or at the start of the pass (a flip of the pass removed it).
+            let cd = sorted(c, d);
+            if edges.contains(cd) || removed.contains(&cd) {
+                diagonal_taken.push(sorted(a, b));
                 continue;
             }
-            let p = |v: u32| positions_now[v as usize];
+            let p = |v: u32| positions[v as usize];
             let old = [[p(a), p(b), p(c)], [p(b), p(a), p(d)]];
             let new = [[p(c), p(a), p(d)], [p(d), p(b), p(c)]];
             if !normals_agree(&old, &new, min_cos) {
@@ -129,20 +166,87 @@ pub fn flip_edges(
             if !raises {
                 continue;
             }
-            triangles_now[s] = [c, a, d];
-            triangles_now[t] = [d, b, c];
+            edges.remove(sorted(a, b));
+            removed.insert(sorted(a, b));
+            triangles[s] = [c, a, d];
+            triangles[t] = [d, b, c];
+            edges.set_triangle(s, triangles[s]);
+            edges.set_triangle(t, triangles[t]);
             touched[s] = true;
             touched[t] = true;
-            created.insert(sorted(c, d));
+            touched_list.extend([s, t]);
             report.flips += 1;
         }
-        let done = report.flips == flips_before;
-        (positions, triangles) = (positions_now, triangles_now);
-        if done {
+        if report.flips == flips_before {
             break;
         }
+        visit.clear();
+        if revisit == Revisit::Every {
+            visit.extend(edges.map.keys().copied());
+            visit.sort_unstable();
+            continue;
+        }
+        for &t in &touched_list {
+            let [a, b, c] = triangles[t];
+            visit.extend([sorted(a, b), sorted(b, c), sorted(c, a)]);
+        }
+        visit.extend(
+            diagonal_taken
+                .iter()
+                .copied()
+                .filter(|&e| edges.contains(e)),
+        );
+        visit.sort_unstable();
+        visit.dedup();
     }
     Ok((TriMesh::new_unchecked(positions, triangles), report))
+}
+
+/// The two triangles of each edge `[a, b]`, `a < b`, as [`Adjacency::edge_triangles`] has
+/// them (the one holding `a -> b` first), kept current through the flips.
+struct EdgeTriangles {
+    map: HashMap<[u32; 2], [u32; 2]>,
+}
+
+impl EdgeTriangles {
+    fn of(adjacency: &Adjacency) -> Self {
+        let map = adjacency
+            .edges()
+            .iter()
+            .zip(adjacency.edge_triangles_raw())
+            .map(|(&e, &pair)| (e, pair))
+            .collect();
+        Self { map }
+    }
+
+    /// The edge's two triangles, when it has two.
+    fn triangles(&self, a: u32, b: u32) -> Option<[u32; 2]> {
+        self.map
+            .get(&[a, b])
+            .copied()
+            .filter(|pair| !pair.contains(&Adjacency::NONE))
+    }
+
+    fn contains(&self, edge: [u32; 2]) -> bool {
+        self.map.contains_key(&edge)
+    }
+
+    fn remove(&mut self, edge: [u32; 2]) {
+        self.map.remove(&edge);
+    }
+
+    /// Records triangle `t`, now `corners`, on its three edges.
+    fn set_triangle(&mut self, t: usize, corners: [u32; 3]) {
+        for k in 0..3 {
+            let (from, to) = (corners[k], corners[(k + 1) % 3]);
+            let slot = usize::from(from > to);
+            let pair = self
+                .map
+                .entry(sorted(from, to))
+                .or_insert([Adjacency::NONE; 2]);
+            pair[slot] = t as u32;
+        }
+    }
 }
 
 /// The third corner of `tri` when it holds the directed edge `p -> q`.
@@ -154,12 +258,6 @@ fn third_after(tri: [u32; 3], p: u32, q: u32) -> Option<u32> {
 
 fn sorted(a: u32, b: u32) -> [u32; 2] {
     if a < b { [a, b] } else { [b, a] }
-}
-
-/// Whether `c d` is an edge already, in the mesh the pass started from or made by a flip of
-/// the pass.
-fn has_edge(adjacency: &Adjacency, created: &HashSet<[u32; 2]>, c: u32, d: u32) -> bool {
-    adjacency.edge_between(c, d).is_some() || created.contains(&sorted(c, d))
 }
 
 /// Whether the two old triangles' normals lie within the bound of each other and each new
@@ -174,4 +272,75 @@ fn normals_agree(old: &[[DVec3; 3]; 2], new: &[[DVec3; 3]; 2], min_cos: f64) -> 
     }
     new.iter()
         .all(|&tri| normal(tri).is_some_and(|m| m.dot(n0) >= min_cos && m.dot(n1) >= min_cos))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generators::icosphere;
+    use crate::rng::SplitMix64;
+
+    /// A unit icosphere stretched along x and jittered along its surface: sheared triangles
+    /// whose flips cascade over several passes.
+    fn sheared_sphere(frequency: u32, stretch: f64, seed: u64) -> TriMesh {
+        let sphere = icosphere(DVec3::ZERO, 1.0, frequency);
+        let mut rng = SplitMix64::new(seed);
+        let (positions, triangles) = sphere.into_parts();
+        let positions = positions
+            .into_iter()
+            .map(|p| {
+                let q = (p + 0.3 / frequency as f64 * rng.unit_vector()).normalize();
+                DVec3::new(stretch * q.x, q.y, q.z)
+            })
+            .collect();
+        TriMesh::new_unchecked(positions, triangles)
+    }
+
+    /// Visiting only the edges whose decision may have changed flips what visiting every
+    /// edge flips, in the same passes.
+    #[test]
+    fn revisiting_changed_edges_flips_what_revisiting_every_edge_flips() {
+        let mut cascades = 0;
+        for (frequency, stretch, seed, spare_every) in [
+            (8, 3.0, 1, 0),
+            (12, 5.0, 2, 0),
+            (12, 2.0, 3, 7),
+            (24, 8.0, 4, 0),
+            (20, 4.0, 5, 11),
+        ] {
+            let mesh = sheared_sphere(frequency, stretch, seed);
+            let spared: Vec<bool> = (0..mesh.vertex_count())
+                .map(|v| spare_every > 0 && v % spare_every == 0)
+                .collect();
+            let spared = (spare_every > 0).then_some(&spared[..]);
+            for degrees in [10.0, 30.0] {
+                let config = FlipConfig {
+                    max_normal_angle_deg: degrees,
+                };
+                let changed =
+                    flip_edges_revisiting(&mesh, &config, spared, Revisit::Changed).unwrap();
+                let every = flip_edges_revisiting(&mesh, &config, spared, Revisit::Every).unwrap();
+                assert_eq!(changed.1, every.1, "{frequency} {stretch} {seed} {degrees}");
+                assert_eq!(changed.0.triangles(), every.0.triangles());
+                assert!(changed.1.flips > 0);
+                cascades += usize::from(changed.1.passes > 2);
+            }
+        }
+        assert!(
+            cascades >= 5,
+            "too few cascades ({cascades}) to test the revisits"
+        );
+        // Coarse spheres with a wide normal bound: low valences, and quads whose new
+        // diagonal is an edge already.
+        for seed in 0..200 {
+            let mesh = sheared_sphere(2 + (seed % 3) as u32, 2.0 + (seed % 5) as f64, seed);
+            let config = FlipConfig {
+                max_normal_angle_deg: 60.0,
+            };
+            let changed = flip_edges_revisiting(&mesh, &config, None, Revisit::Changed).unwrap();
+            let every = flip_edges_revisiting(&mesh, &config, None, Revisit::Every).unwrap();
+            assert_eq!(changed.1, every.1, "seed {seed}");
+            assert_eq!(changed.0.triangles(), every.0.triangles(), "seed {seed}");
+        }
+    }
 }
