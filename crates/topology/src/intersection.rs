@@ -8,6 +8,8 @@
 //! edge); two triangles with the same three vertices. A degenerate triangle (collinear
 //! corners) is reported on its own, not paired.
 
+use std::collections::{HashMap, HashSet};
+
 use glam::{DVec3, Vec3A};
 use meniscus_mesh::TriMesh;
 use obvhs::BvhBuildParams;
@@ -93,6 +95,105 @@ pub fn self_intersections_after_moves(
         })
         .collect();
     check(mesh, Some((previous, &changed)))
+}
+
+/// The report of `mesh`, given `report`, the report of `previous`, a surface that shares
+/// some of its triangles (the same surface refined again with a few more vertices spared): a
+/// triangle of `mesh` whose three corner positions (bits) are those of one triangle of
+/// `previous` keeps that triangle's verdicts against every other such triangle, and only the
+/// others are checked again, against every triangle. A verdict depends on the corners'
+/// positions and on which corners two triangles share; when no two vertices of either
+/// surface share a position, sharing a corner is sharing a position, so when `report` is
+/// [`self_intersections`] of `previous` the result is [`self_intersections`] of `mesh`.
+/// When two vertices of either surface do share one, every triangle is checked.
+pub fn self_intersections_since(
+    mesh: &TriMesh,
+    previous: &TriMesh,
+    report: &IntersectionReport,
+) -> IntersectionReport {
+    if !distinct_positions(mesh) || !distinct_positions(previous) {
+        return self_intersections(mesh);
+    }
+    let key = |surface: &TriMesh, t: &[u32; 3]| -> Option<[[u64; 3]; 3]> {
+        let positions = surface.positions();
+        let mut corners = [[0u64; 3]; 3];
+        for (corner, &v) in corners.iter_mut().zip(t) {
+            *corner = positions.get(v as usize)?.to_array().map(f64::to_bits);
+        }
+        corners.sort_unstable();
+        Some(corners)
+    };
+    // Previous triangle by corner positions; a repeated one matches none.
+    let mut by_corners: HashMap<[[u64; 3]; 3], u32> =
+        HashMap::with_capacity(previous.triangle_count());
+    let mut repeated = HashSet::new();
+    for (t, triangle) in previous.triangles().iter().enumerate() {
+        if let Some(k) = key(previous, triangle)
+            && by_corners.insert(k, t as u32).is_some()
+        {
+            repeated.insert(k);
+        }
+    }
+    for k in &repeated {
+        by_corners.remove(k);
+    }
+    let none = u32::MAX;
+    let mut counterpart: Vec<u32> = mesh
+        .triangles()
+        .iter()
+        .map(|t| {
+            key(mesh, t)
+                .and_then(|k| by_corners.get(&k).copied())
+                .unwrap_or(none)
+        })
+        .collect();
+    // Back from previous triangles; two triangles of `mesh` on one previous triangle match
+    // neither.
+    let mut back = vec![none; previous.triangle_count()];
+    let mut shared = vec![false; previous.triangle_count()];
+    for (t, &c) in counterpart.iter().enumerate() {
+        if c != none {
+            let slot = &mut back[c as usize];
+            shared[c as usize] |= *slot != none;
+            *slot = t as u32;
+        }
+    }
+    for c in counterpart.iter_mut() {
+        if *c != none && shared[*c as usize] {
+            *c = none;
+        }
+    }
+    // (A report naming a triangle `previous` lacks keeps nothing of it.)
+    let kept = |c: u32| -> Option<u32> {
+        let c = c as usize;
+        (c < back.len() && !shared[c] && back[c] != none).then_some(back[c])
+    };
+    let mut mapped = IntersectionReport {
+        pairs: report
+            .pairs
+            .iter()
+            .filter_map(|&(a, b)| {
+                let (a, b) = (kept(a)?, kept(b)?);
+                Some((a.min(b), a.max(b)))
+            })
+            .collect(),
+        degenerate: report.degenerate.iter().filter_map(|&t| kept(t)).collect(),
+    };
+    mapped.pairs.sort_unstable();
+    mapped.degenerate.sort_unstable();
+    let changed: Vec<bool> = counterpart.iter().map(|&c| c == none).collect();
+    check(mesh, Some((&mapped, &changed)))
+}
+
+/// Whether no two vertices of `mesh` have the same position (bits).
+fn distinct_positions(mesh: &TriMesh) -> bool {
+    let mut bits: Vec<[u64; 3]> = mesh
+        .positions()
+        .iter()
+        .map(|p| p.to_array().map(f64::to_bits))
+        .collect();
+    bits.sort_unstable();
+    bits.windows(2).all(|w| w[0] != w[1])
 }
 
 /// The check, of every triangle, or (with `since`) of the changed triangles only, the

@@ -24,4 +24,7 @@ pub use conformation::{
     RoundReport, Violation, ViolationCounts, check_conformation, conform, conform_prepared,
 };
 pub use dual::{DualError, DualSurface, dual_surface};
-pub use intersection::{IntersectionReport, self_intersections, self_intersections_after_moves};
+pub use intersection::{
+    IntersectionReport, self_intersections, self_intersections_after_moves,
+    self_intersections_since,
+};

@@ -5,7 +5,9 @@ use glam::DVec3;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::generators::{TorusParams, icosphere, torus};
 use meniscus_mesh::rng::SplitMix64;
-use meniscus_topology::intersection::{self_intersections, self_intersections_after_moves};
+use meniscus_topology::intersection::{
+    self_intersections, self_intersections_after_moves, self_intersections_since,
+};
 
 /// Runs the check on `mesh` and compares the pairs and degenerate triangles found.
 fn check(mesh: &TriMesh, pairs: &[(u32, u32)], degenerate: &[u32]) {
@@ -198,4 +200,84 @@ fn the_check_after_moves_agrees_with_a_full_check() {
             report = incremental;
         }
     }
+}
+
+/// A soup that keeps some triangles of `previous` (renumbered: its vertices and triangles
+/// shuffled), drops others and adds new ones, some on moved vertices: the check since
+/// `previous` agrees with a full check. Points on a coarse lattice make contacts, shared
+/// corners and coplanar pairs common.
+#[test]
+fn the_check_since_another_surface_agrees_with_a_full_check() {
+    let mut rng = SplitMix64::new(23);
+    let lattice = |r: &mut SplitMix64| (r.uniform(0.0, 6.0).floor()) / 6.0;
+    let mut kept_verdicts = 0;
+    for round in 0..48 {
+        // Distinct lattice points (repeated ones only in the last rounds, then merged: the fallback).
+        let n_points = 50;
+        let mut points: Vec<DVec3> = Vec::new();
+        while points.len() < n_points {
+            let p = DVec3::new(lattice(&mut rng), lattice(&mut rng), lattice(&mut rng));
+            if round >= 36 || !points.contains(&p) {
+                points.push(p);
+            }
+        }
+        let pick = |r: &mut SplitMix64| {
+            let t = [0; 3].map(|_| (r.next_u64() % n_points as u64) as u32);
+            (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).then_some(t)
+        };
+        let triangles: Vec<[u32; 3]> = (0..70).filter_map(|_| pick(&mut rng)).collect();
+        let previous = TriMesh::new_unchecked(points.clone(), triangles.clone());
+        let report = self_intersections(&previous);
+        // The next surface: vertices renumbered, a fifth of them moved, a quarter of the
+        // triangles dropped, new ones added, the triangles shuffled.
+        let order: Vec<u32> = {
+            let mut order: Vec<u32> = (0..n_points as u32).collect();
+            for i in (1..order.len()).rev() {
+                order.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+            }
+            order
+        };
+        let mut moved_points = vec![DVec3::ZERO; n_points];
+        for (old, &new) in order.iter().enumerate() {
+            moved_points[new as usize] = if rng.next_u64().is_multiple_of(5) {
+                DVec3::new(lattice(&mut rng), lattice(&mut rng), lattice(&mut rng)) + 0.01
+            } else {
+                points[old]
+            };
+        }
+        let mut next: Vec<[u32; 3]> = triangles
+            .iter()
+            .filter(|_| !rng.next_u64().is_multiple_of(4))
+            .map(|t| t.map(|v| order[v as usize]))
+            .collect();
+        next.extend((0..20).filter_map(|_| pick(&mut rng)));
+        if round >= 36 {
+            // Coincident vertices merged: corners shared by index that were shared only by
+            // position, which the check since `previous` must not take for the same.
+            let first: Vec<u32> = (0..n_points)
+                .map(|v| {
+                    (0..n_points)
+                        .find(|&w| moved_points[w] == moved_points[v])
+                        .unwrap() as u32
+                })
+                .collect();
+            next = next
+                .into_iter()
+                .map(|t| t.map(|v| first[v as usize]))
+                .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+                .collect();
+        }
+        for i in (1..next.len()).rev() {
+            next.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+        }
+        let mesh = TriMesh::new_unchecked(moved_points, next);
+        let since = self_intersections_since(&mesh, &previous, &report);
+        let full = self_intersections(&mesh);
+        assert_eq!(since, full, "round {round}");
+        kept_verdicts += full.pairs.len();
+    }
+    assert!(
+        kept_verdicts > 100,
+        "too few crossings ({kept_verdicts}) to test the kept verdicts"
+    );
 }
