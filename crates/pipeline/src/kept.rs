@@ -7,7 +7,9 @@
 //! can cross the other side. Where the acceptance refuses crossings, the refined surface is checked (exactly), the
 //! corners of its crossing and degenerate triangles are spared (from round
 //! [`RING_SPARING_FROM_ROUND`] on, with their neighbours), and the refinement starts over
-//! from the split surface without touching them, up to [`MAX_SPARING_ROUNDS`] times. A spared
+//! from the split surface without touching them, up to [`MAX_SPARING_ROUNDS`] times (a
+//! round's check tests again only the triangles the round before did not have,
+//! [`self_intersections_since`]). A spared
 //! vertex is named by its position before the smoothing (which keeps the vertices' indices),
 //! which neither collapses nor flips change; a position two vertices share spares both. The split surface moves no point of the advected one, so it needs no
 //! such check.
@@ -18,7 +20,7 @@ use meniscus_mesh::TriMesh;
 use meniscus_mesh::collapse::{CollapseConfig, CollapseReport, collapse_short_edges};
 use meniscus_mesh::flip::{FlipConfig, FlipReport, flip_edges};
 use meniscus_mesh::smooth::{SmoothConfig, SmoothReport, smooth_tangentially};
-use meniscus_topology::self_intersections;
+use meniscus_topology::{IntersectionReport, self_intersections, self_intersections_since};
 
 use crate::TrackerError;
 use crate::config::SelfIntersectionCheck;
@@ -69,6 +71,9 @@ pub(crate) fn refine_kept(
     }
     let step = refinement.step;
     let mut spared_positions: HashSet<[u64; 3]> = HashSet::new();
+    // The last round's surface and its crossings: most of the next round's triangles are
+    // its own (88-99 % from the third round at curl-noise step 381), and keep their verdicts.
+    let mut last_check: Option<(TriMesh, IntersectionReport)> = None;
     for round in 0..=MAX_SPARING_ROUNDS {
         let mask = |mesh: &TriMesh| -> Option<Vec<bool>> {
             (!spared_positions.is_empty()).then(|| {
@@ -120,7 +125,10 @@ pub(crate) fn refine_kept(
         }
         let found = match refinement.crossings {
             SelfIntersectionCheck::Skip => None,
-            SelfIntersectionCheck::Refuse => Some(self_intersections(&mesh)),
+            SelfIntersectionCheck::Refuse => Some(match &last_check {
+                Some((previous, report)) => self_intersections_since(&mesh, previous, report),
+                None => self_intersections(&mesh),
+            }),
         };
         let Some(found) = found.filter(|f| !f.is_clean()) else {
             return Ok(Some(Refined {
@@ -141,6 +149,7 @@ pub(crate) fn refine_kept(
                 corners[v as usize] = true;
             }
         }
+        last_check = Some((mesh.clone(), found.clone()));
         // The round's next sparing: the corners, or (from `RING_SPARING_FROM_ROUND`) the
         // corners of every triangle that has one.
         let ring = round + 1 >= RING_SPARING_FROM_ROUND;
