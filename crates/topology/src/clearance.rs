@@ -48,7 +48,7 @@ pub fn triangle_clearances(mesh: &TriMesh, radius: f64) -> Vec<f64> {
     let pad = (radius * (1.0 + 1e-6)) as f32;
     (0..triangles.len())
         .into_par_iter()
-        .map(|t| {
+        .map_init(Vec::new, |stack: &mut Vec<(f64, u32)>, t| {
             if !usable[t] {
                 return 0.0;
             }
@@ -58,9 +58,31 @@ pub fn triangle_clearances(mesh: &TriMesh, radius: f64) -> Vec<f64> {
                 boxes[t].min - glam::Vec3A::splat(pad),
                 boxes[t].max + glam::Vec3A::splat(pad),
             );
+            // Nearest boxes first, so that `best` falls early and prunes the rest: a node
+            // whose box lies `best` or more from the triangle's holds nothing nearer. The
+            // minimum does not depend on the order the candidates come in.
             let mut best = radius;
-            bvh.aabb_traverse(query, |bvh, node| {
+            stack.clear();
+            stack.push((0.0, 0));
+            while let Some((distance, node)) = stack.pop() {
+                if distance >= best {
+                    continue;
+                }
                 let node = &bvh.nodes[node as usize];
+                if !node.is_leaf() {
+                    let before = stack.len();
+                    for child in [node.first_index, node.first_index + 1] {
+                        let aabb = &bvh.nodes[child as usize].aabb;
+                        if query.intersect_aabb(aabb) {
+                            stack.push((box_distance(&boxes[t], aabb), child));
+                        }
+                    }
+                    // The nearer child on top.
+                    if stack.len() == before + 2 && stack[before + 1].0 > stack[before].0 {
+                        stack.swap(before, before + 1);
+                    }
+                    continue;
+                }
                 for k in node.first_index..node.first_index + node.prim_count {
                     let u = bvh.primitive_indices[k as usize] as usize;
                     if u == t
@@ -75,8 +97,7 @@ pub fn triangle_clearances(mesh: &TriMesh, radius: f64) -> Vec<f64> {
                     }
                     best = best.min(triangle_distance(a, corners(u)));
                 }
-                true
-            });
+            }
             best
         })
         .collect()
@@ -258,6 +279,56 @@ mod tests {
         let within = std::f64::consts::FRAC_1_SQRT_2 / n as f64;
         for c in triangle_clearances(&far, 0.05) {
             assert!(c == 0.05 || (c - within).abs() < 1e-15, "{c}");
+        }
+    }
+
+    /// Each clearance is the least distance to a triangle sharing no vertex, over all of
+    /// them (the search radius aside), to the bit: a soup of random triangles, many sharing
+    /// corners, searched at several radii.
+    #[test]
+    fn clearances_are_the_least_distance_over_all_triangles() {
+        let mut rng = SplitMix64::new(5);
+        let points: Vec<DVec3> = (0..300).map(|_| random_point(&mut rng)).collect();
+        // Each triangle a point and two of its six nearest: small, near one another, many
+        // sharing corners.
+        let nearest = |a: usize| -> Vec<u32> {
+            let mut others: Vec<u32> = (0..points.len() as u32)
+                .filter(|&b| b as usize != a)
+                .collect();
+            others.sort_by(|&b, &c| {
+                points[a]
+                    .distance_squared(points[b as usize])
+                    .total_cmp(&points[a].distance_squared(points[c as usize]))
+            });
+            others.truncate(6);
+            others
+        };
+        let triangles: Vec<[u32; 3]> = (0..400)
+            .filter_map(|_| {
+                let a = (rng.next_u64() % 300) as usize;
+                let near = nearest(a);
+                let b = near[(rng.next_u64() % 6) as usize];
+                let c = near[(rng.next_u64() % 6) as usize];
+                (b != c).then_some([a as u32, b, c])
+            })
+            .collect();
+        let mesh = TriMesh::new_unchecked(points, triangles);
+        let corners = |t: &[u32; 3]| t.map(|v| mesh.positions()[v as usize]);
+        for radius in [0.02, 0.08, 2.0] {
+            let clearances = triangle_clearances(&mesh, radius);
+            for (t, own) in mesh.triangles().iter().enumerate() {
+                let brute = mesh
+                    .triangles()
+                    .iter()
+                    .filter(|u| !u.iter().any(|v| own.contains(v)))
+                    .map(|u| triangle_distance(corners(own), corners(u)))
+                    .fold(radius, f64::min);
+                assert_eq!(
+                    clearances[t].to_bits(),
+                    brute.to_bits(),
+                    "triangle {t}, radius {radius}"
+                );
+            }
         }
     }
 
