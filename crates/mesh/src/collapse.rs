@@ -21,8 +21,8 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::TriMesh;
 use crate::filter::{FilterError, check_spared, normal_bound_cos};
-use crate::{Adjacency, TriMesh};
 
 /// Passes at most (each visits the edges still shorter than the bound, shortest first).
 const MAX_PASSES: usize = 16;
@@ -82,13 +82,15 @@ pub fn collapse_short_edges(
     let mut report = CollapseReport::default();
     while report.passes < MAX_PASSES {
         report.passes += 1;
-        let current = state.mesh();
-        let adjacency = Adjacency::try_new(&current)?;
-        let p = current.positions();
-        let mut short: Vec<(f64, u32, u32)> = adjacency
-            .edges()
+        // Each edge once: a closed, oriented, manifold surface (checked above; collapses
+        // keep it one) holds every edge `a b`, `a < b`, as `a -> b` in exactly one triangle.
+        let p = &state.positions;
+        let mut short: Vec<(f64, u32, u32)> = state
+            .triangles
             .iter()
-            .map(|&[a, b]| (p[a as usize].distance(p[b as usize]), a, b))
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .filter(|&(a, b)| a < b)
+            .map(|(a, b)| (p[a as usize].distance(p[b as usize]), a, b))
             .filter(|&(length, _, _)| length < min_length)
             .collect();
         short.sort_by(|x, y| x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2))));
