@@ -19,6 +19,7 @@
 mod config;
 mod domain;
 mod error;
+mod grid;
 mod lbfgs;
 mod lifting;
 mod optimise;

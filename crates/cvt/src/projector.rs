@@ -8,6 +8,12 @@
 //! that bound exceeds the best distance found, so the answer is the triangle of least
 //! computed distance (ties by triangle index), whatever the tree's shape or the search's
 //! starting hint: the same query always gives the same bits.
+//!
+//! A query whose best distance so far (from its hint, or from the triangles listed in its
+//! own cell) is small goes through a hashed grid of the same boxes instead
+//! ([`crate::grid`]): the cells of the cube around the query list every triangle whose box
+//! comes that near, pruned and ranked the same way, so it gets the same answer for a few
+//! box tests instead of a walk down the tree.
 
 use glam::{DVec3, Vec3A};
 use meniscus_mesh::{TriMesh, closest_on_triangle};
@@ -19,11 +25,19 @@ use rayon::prelude::*;
 use std::time::Duration;
 
 use crate::CvtError;
+use crate::grid::{MAX_QUERY_CELLS, TriangleGrid};
 
 /// Padding of every triangle box, relative to the mesh scale (bounding-box diagonal plus
 /// largest coordinate magnitude). Far above the f64 rounding error of a point–triangle
 /// distance (about 1e-15 of that scale), far below any distance that matters.
 pub const PAD_RELATIVE: f64 = 1e-9;
+
+/// [`SurfaceProjector`]'s slack on a query cube, as a fraction of the boxes' padding.
+const CUBE_SLACK_OF_PAD: f64 = 1e-3;
+
+/// Relative enlargement of a query cube's half side over `√d²`: above the rounding of the
+/// square root and of the computed distances.
+const CUBE_RELATIVE_SLACK: f64 = 1e-12;
 
 /// Triangles per BVH leaf.
 const TRIANGLES_PER_LEAF: u32 = 4;
@@ -57,6 +71,13 @@ pub struct SurfaceProjector {
     triangles: Vec<[u32; 3]>,
     normals: Vec<DVec3>,
     bvh: Bvh2,
+    /// Each slot's padded box (the BVH's leaf boxes), for the grid's candidates.
+    boxes: Vec<Aabb>,
+    /// The grid of those boxes, when the mesh allows one of modest size.
+    grid: Option<TriangleGrid>,
+    /// Added to a query cube's half side: far above the rounding of `q ± r` at the mesh's
+    /// scale, far below the boxes' padding.
+    cube_slack: f64,
     diagonal: f64,
 }
 
@@ -108,6 +129,8 @@ impl SurfaceProjector {
             .iter()
             .map(|&t| triangles[t as usize].map(|v| positions[v as usize]))
             .collect();
+        let boxes: Vec<Aabb> = original.iter().map(|&t| boxes[t as usize]).collect();
+        let grid = TriangleGrid::new(&boxes, lo);
         Ok(Self {
             corners,
             original,
@@ -115,6 +138,9 @@ impl SurfaceProjector {
             triangles: triangles.to_vec(),
             normals: mesh.vertex_normals(),
             bvh,
+            boxes,
+            grid,
+            cube_slack: CUBE_SLACK_OF_PAD * pad,
             diagonal,
         })
     }
@@ -246,6 +272,70 @@ impl SurfaceProjector {
         if let Some(h) = hint.filter(|&h| (h as usize) < self.triangles.len()) {
             self.consider(q, self.slot_of[h as usize] as usize, &mut best);
         }
+        if self.search_grid(q, &mut best) {
+            return Some(best.into_projection());
+        }
+        self.search_tree(q, best)
+    }
+
+    /// Answers the query from the grid when the cube of half side `√best.d2` around `q`
+    /// spans at most [`MAX_QUERY_CELLS`] cells (first visiting the cell of `q` itself, whose
+    /// nearest box seeds `best` when nothing did): every triangle as near as `best` then lies
+    /// in those cells. Returns whether it did; `best` holds what was found either way.
+    fn search_grid(&self, q: DVec3, best: &mut Best) -> bool {
+        let Some(grid) = &self.grid else {
+            return false;
+        };
+        let Some(own) = grid.cell_of(q) else {
+            return false;
+        };
+        let listed = grid.cell(own);
+        if best.triangle == u32::MAX {
+            // No hint: start from the triangle of least box distance in q's cell.
+            let nearest = listed
+                .iter()
+                .map(|&slot| (box_distance(q, &self.boxes[slot as usize]), slot))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            match nearest {
+                Some((_, slot)) => self.consider(q, slot as usize, best),
+                None => return false,
+            }
+        }
+        for &slot in listed {
+            if box_distance(q, &self.boxes[slot as usize]) <= best.d2 {
+                self.consider(q, slot as usize, best);
+            }
+        }
+        let r = best.d2.sqrt() * (1.0 + CUBE_RELATIVE_SLACK) + self.cube_slack;
+        let (Some(lo), Some(hi)) = (
+            grid.cell_of(q - DVec3::splat(r)),
+            grid.cell_of(q + DVec3::splat(r)),
+        ) else {
+            return false;
+        };
+        let cells: usize = (0..3).map(|a| (hi[a] - lo[a] + 1) as usize).product();
+        if cells > MAX_QUERY_CELLS {
+            return false;
+        }
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    if [x, y, z] == own {
+                        continue;
+                    }
+                    for &slot in grid.cell([x, y, z]) {
+                        if box_distance(q, &self.boxes[slot as usize]) <= best.d2 {
+                            self.consider(q, slot as usize, best);
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// The BVH search from `best` (what the hint or the grid found).
+    fn search_tree(&self, q: DVec3, mut best: Best) -> Option<Projection> {
         // Depth-first, nearer child first; the stack holds (box distance, node).
         let mut stack = Stack::new();
         stack.push((0.0, 0));
@@ -276,12 +366,7 @@ impl SurfaceProjector {
             }
         }
         // Some triangle always wins: the root covers them all and distances are finite.
-        (best.triangle != u32::MAX).then_some(Projection {
-            point: best.point,
-            triangle: best.triangle,
-            barycentric: best.barycentric,
-            distance_squared: best.d2,
-        })
+        (best.triangle != u32::MAX).then(|| best.into_projection())
     }
 
     #[inline]
@@ -348,6 +433,17 @@ struct Best {
     barycentric: [f64; 3],
 }
 
+impl Best {
+    fn into_projection(self) -> Projection {
+        Projection {
+            point: self.point,
+            triangle: self.triangle,
+            barycentric: self.barycentric,
+            distance_squared: self.d2,
+        }
+    }
+}
+
 /// The f32 box containing the f64 box `[lo, hi]` (rounded outwards).
 fn outward_box(lo: DVec3, hi: DVec3) -> Aabb {
     let down = |x: f64| {
@@ -364,7 +460,10 @@ fn outward_box(lo: DVec3, hi: DVec3) -> Aabb {
     )
 }
 
-/// Squared distance from `q` to a box (0 inside), in f64.
+/// Squared distance from `q` to a box (0 inside), in f64. Branch-free: whether a query lies
+/// below, within or above a box along an axis is as good as random in a traversal, and each
+/// axis's term is the same value the three-way test would pick (`lo − q` or `q − hi`, the
+/// one that is positive, or 0).
 #[inline]
 fn box_distance(q: DVec3, b: &Aabb) -> f64 {
     let lo = b.min.to_array();
@@ -372,13 +471,7 @@ fn box_distance(q: DVec3, b: &Aabb) -> f64 {
     let q = q.to_array();
     let mut s = 0.0;
     for k in 0..3 {
-        let d = if q[k] < lo[k] as f64 {
-            lo[k] as f64 - q[k]
-        } else if q[k] > hi[k] as f64 {
-            q[k] - hi[k] as f64
-        } else {
-            0.0
-        };
+        let d = (lo[k] as f64 - q[k]).max(q[k] - hi[k] as f64).max(0.0);
         s += d * d;
     }
     s

@@ -126,7 +126,21 @@ fn check_projector(name: &str, mesh: &TriMesh, queries: &[DVec3]) {
             "{name} query {k}: hint"
         );
         assert_eq!(bulk[k], Some(p), "{name} query {k}: bulk");
+        // The hint a seed brings in the tracker: its own nearest triangle, or a neighbour.
+        for hint in [best.1, p.triangle.saturating_sub(1)] {
+            assert_eq!(
+                projector.project_from(q, hint),
+                Some(p),
+                "{name} query {k}: near hint {hint}"
+            );
+        }
     }
+    let near_hints: Vec<u32> = bulk.iter().map(|p| p.expect("finite").triangle).collect();
+    assert_eq!(
+        projector.project_all_from(queries, &near_hints),
+        bulk,
+        "{name}: bulk with near hints"
+    );
 }
 
 #[test]
@@ -143,8 +157,45 @@ fn projector_matches_brute_force() {
         let near = random_surface_points(&mesh, 150, 9).expect("points");
         queries.extend(near.iter().map(|p| *p + rng.unit_vector() * 1e-3));
         queries.extend(mesh.positions().iter().step_by(37).copied());
+        // Exactly on triangles (the surface's own points, as in a re-projection).
+        queries.extend(near.iter().take(50).copied());
         check_projector(name, &mesh, &queries);
     }
+}
+
+/// Triangles of very unequal sizes in one soup (a fine sphere inside two huge triangles
+/// and a sliver): the projector's grid sizes its cells by the mean triangle, so the large
+/// ones span many cells and the fine ones share a cell.
+#[test]
+fn projector_matches_brute_force_on_unequal_triangles() {
+    let fine = shape("sphere");
+    let mut positions = fine.positions().to_vec();
+    let mut triangles = fine.triangles().to_vec();
+    let base = positions.len() as u32;
+    positions.extend([
+        DVec3::new(-30.0, -30.0, 0.05),
+        DVec3::new(30.0, -30.0, 0.05),
+        DVec3::new(30.0, 30.0, 0.05),
+        DVec3::new(-30.0, 30.0, 0.05),
+        DVec3::new(-5.0, 2.0, -0.4),
+        DVec3::new(5.0, 2.0, -0.4),
+        DVec3::new(5.0, 2.0 + 1e-7, -0.4),
+    ]);
+    triangles.extend([
+        [base, base + 1, base + 2],
+        [base, base + 2, base + 3],
+        [base + 4, base + 5, base + 6],
+    ]);
+    let mesh = TriMesh::new_unchecked(positions, triangles);
+    let mut rng = SplitMix64::new(8);
+    let mut queries: Vec<DVec3> = (0..200)
+        .map(|_| rng.point_in_box(DVec3::splat(-2.0), DVec3::splat(2.0)))
+        .collect();
+    let near = random_surface_points(&fine, 100, 4).expect("points");
+    queries.extend(near.iter().map(|p| *p + rng.unit_vector() * 1e-4));
+    queries.extend(near.iter().take(30).copied());
+    queries.extend((0..30).map(|_| rng.point_in_box(DVec3::splat(-40.0), DVec3::splat(40.0))));
+    check_projector("soup", &mesh, &queries);
 }
 
 #[test]
