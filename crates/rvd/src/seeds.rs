@@ -566,13 +566,7 @@ impl<const D: usize> SeedIndex<D> {
                     let p = &self.points[j as usize];
                     let mut d2 = 0.0;
                     for a in 0..3 {
-                        let d = if p[a] < lo[a] {
-                            lo[a] - p[a]
-                        } else if p[a] > hi[a] {
-                            p[a] - hi[a]
-                        } else {
-                            0.0
-                        };
+                        let d = gap(p[a], p[a], lo[a], hi[a]);
                         d2 += d * d;
                     }
                     if d2 <= limit {
@@ -897,6 +891,15 @@ fn key_seed(key: NeighbourKey) -> u32 {
     key as u32
 }
 
+/// The gap between the intervals `[lo, hi]` and `[blo, bhi]` (each with its ends in order):
+/// `blo − hi` or `lo − bhi`, whichever is positive, or 0 where they overlap. Branch-free, as
+/// the side a query falls on is as good as random in a traversal; the same value the
+/// three-way test picks.
+#[inline(always)]
+fn gap(lo: f64, hi: f64, blo: f64, bhi: f64) -> f64 {
+    (blo - hi).max(lo - bhi).max(0.0)
+}
+
 /// Squared distance between an f64 box and an f32 node box (0 if they overlap).
 #[inline]
 fn box_box_distance(lo: &[f64; 3], hi: &[f64; 3], b: &Aabb) -> f64 {
@@ -904,13 +907,7 @@ fn box_box_distance(lo: &[f64; 3], hi: &[f64; 3], b: &Aabb) -> f64 {
     let bhi = b.max.to_array();
     let mut s = 0.0;
     for k in 0..3 {
-        let d = if hi[k] < blo[k] as f64 {
-            blo[k] as f64 - hi[k]
-        } else if lo[k] > bhi[k] as f64 {
-            lo[k] - bhi[k] as f64
-        } else {
-            0.0
-        };
+        let d = gap(lo[k], hi[k], blo[k] as f64, bhi[k] as f64);
         s += d * d;
     }
     s
@@ -937,14 +934,7 @@ fn box_distance<const D: usize>(q: &Point<D>, b: &Aabb) -> f64 {
     let hi = b.max.to_array();
     let mut s = 0.0;
     for k in 0..3 {
-        let x = q[k];
-        let d = if x < lo[k] as f64 {
-            lo[k] as f64 - x
-        } else if x > hi[k] as f64 {
-            x - hi[k] as f64
-        } else {
-            0.0
-        };
+        let d = gap(q[k], q[k], lo[k] as f64, hi[k] as f64);
         s += d * d;
     }
     s
