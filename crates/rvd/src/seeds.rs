@@ -252,6 +252,10 @@ impl<const D: usize> SeedIndex<D> {
         for (i, &o) in index.original.iter().enumerate() {
             new_of[o as usize] = i as u32;
         }
+        // New internal index of each old internal index: the old lists' entries are old
+        // internal indices, spatially coherent, so this table is read near where it was
+        // read last (through the input index, each entry would be a cache miss).
+        let new_of_old: Vec<u32> = self.original.iter().map(|&o| new_of[o as usize]).collect();
         // Displacements (new internal order), and an absolute slack covering the rounding of
         // distances between coordinates of this magnitude.
         let shift: Vec<f64> = (0..n)
@@ -288,8 +292,8 @@ impl<const D: usize> SeedIndex<D> {
                         if j == u32::MAX {
                             break;
                         }
-                        let o = self.original[j as usize];
-                        let jn = new_of[o as usize];
+                        let jn = new_of_old[j as usize];
+                        let o = index.original[jn as usize];
                         let d = squared_distance(&index.points[i], &index.points[jn as usize]);
                         near.push((d.to_bits(), o, jn));
                     }
