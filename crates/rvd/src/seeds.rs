@@ -273,6 +273,46 @@ impl<const D: usize> SeedIndex<D> {
             .flat_map(|p| p.iter())
             .fold(0.0f64, |a, &b| a.max(b.abs()));
         let slack = 64.0 * f64::EPSILON * magnitude;
+        // Seed `i`'s old spare list in new indices, nearest first, in `near`, and the radius
+        // it still covers when that certifies its first `k` entries.
+        let certify = |i: usize, near: &mut Vec<(u64, u32, u32)>| -> Option<f64> {
+            let old = old_of[index.original[i] as usize] as usize;
+            near.clear();
+            for &j in &self.spare.lists[old * stride..(old + 1) * stride] {
+                if j == u32::MAX {
+                    break;
+                }
+                let jn = new_of_old[j as usize];
+                let o = index.original[jn as usize];
+                let d = squared_distance(&index.points[i], &index.points[jn as usize]);
+                near.push((d.to_bits(), o, jn));
+            }
+            // The old list's order, after a small move: nearly sorted already.
+            insertion_sort(near);
+            // ρ_i less what the seeds may have moved toward each other, less rounding.
+            let nearby = grid.max_within(&index.points[i], self.spare.radius[old], shift_max);
+            let covered =
+                (self.spare.radius[old] - shift[i] - nearby - slack) * (1.0 - CERTIFICATE_SLACK);
+            let certified =
+                near.len() >= k && f64::from_bits(near[k - 1].0).sqrt() + slack < covered;
+            certified.then_some(covered)
+        };
+        // Searching the lists of scattered seeds again costs more per seed than searching
+        // every list (the builder's buckets of consecutive seeds stay compact): when a
+        // sample says too few lists would be kept, search them all (the same lists).
+        let mut near: Vec<(u64, u32, u32)> = Vec::with_capacity(stride);
+        let sampled = (0..n).step_by(CERTIFICATE_SAMPLE_STRIDE);
+        let kept = sampled
+            .clone()
+            .filter(|&i| certify(i, &mut near).is_some())
+            .count();
+        if (kept as f64) < MIN_KEPT_FRACTION * sampled.len() as f64 {
+            let members: Vec<u32> = (0..n as u32).collect();
+            let (lists, spare) = index.compute_lists(&members);
+            index.lists = lists;
+            index.spare = spare;
+            return Ok(index);
+        }
         let mut lists = vec![0u32; n * k];
         let mut spare = vec![u32::MAX; n * stride];
         let mut radius = vec![0.0f64; n];
@@ -286,30 +326,10 @@ impl<const D: usize> SeedIndex<D> {
                 let mut failed = Vec::new();
                 for (m, r) in radius.iter_mut().enumerate() {
                     let i = c * LIST_CHUNK + m;
-                    let old = old_of[index.original[i] as usize] as usize;
-                    near.clear();
-                    for &j in &self.spare.lists[old * stride..(old + 1) * stride] {
-                        if j == u32::MAX {
-                            break;
-                        }
-                        let jn = new_of_old[j as usize];
-                        let o = index.original[jn as usize];
-                        let d = squared_distance(&index.points[i], &index.points[jn as usize]);
-                        near.push((d.to_bits(), o, jn));
-                    }
-                    // The old list's order, after a small move: nearly sorted already.
-                    insertion_sort(&mut near);
-                    // ρ_i less what the seeds may have moved toward each other, less rounding.
-                    let nearby =
-                        grid.max_within(&index.points[i], self.spare.radius[old], shift_max);
-                    let covered = (self.spare.radius[old] - shift[i] - nearby - slack)
-                        * (1.0 - CERTIFICATE_SLACK);
-                    let certified =
-                        near.len() >= k && f64::from_bits(near[k - 1].0).sqrt() + slack < covered;
-                    if !certified {
+                    let Some(covered) = certify(i, &mut near) else {
                         failed.push(i as u32);
                         continue;
-                    }
+                    };
                     for (dst, e) in lists[m * k..(m + 1) * k].iter_mut().zip(&near) {
                         *dst = e.2;
                     }
@@ -854,6 +874,15 @@ fn before(d: f64, o: u32, e: f64, p: u32) -> bool {
 /// Relative slack of the certificate of [`SeedIndex::moved`], far above the rounding of
 /// the distances it compares.
 const CERTIFICATE_SLACK: f64 = 1e-9;
+/// Every this many seeds (in internal order) [`SeedIndex::moved`] first tries the
+/// certificate on, to estimate how many lists it would keep.
+const CERTIFICATE_SAMPLE_STRIDE: usize = 16;
+/// Below this fraction of the sample certified, [`SeedIndex::moved`] searches every list
+/// afresh: at 100k seeds a fresh search costs about 1.0 µs per seed, checking a
+/// certificate 0.3 µs and searching a scattered seed again 1.6 µs, so the two break even
+/// with about 55 % of the lists kept.
+const MIN_KEPT_FRACTION: f64 = 0.55;
+
 /// Seeds per bucket of the list builder (one BVH gather each).
 const LIST_BUCKET: usize = 16;
 /// Seeds per parallel work item of the list builder.
@@ -1068,6 +1097,22 @@ mod tests {
             );
             index = moved;
         }
+        // Every seed moved about two spacings: the sample certifies too few lists, and every
+        // list is searched afresh.
+        for p in current.iter_mut() {
+            for c in p.iter_mut() {
+                *c += 2.0 * spacing * (2.0 * rng.next_f64() - 1.0);
+            }
+        }
+        let moved = index.moved(&current, &config).unwrap();
+        check_index(&moved, &current);
+        let fresh = SeedIndex::build(&current, &config).unwrap();
+        assert_eq!(moved.lists, fresh.lists, "after a large move: lists");
+        assert_eq!(
+            moved.spare.lists, fresh.spare.lists,
+            "after a large move: spare lists"
+        );
+        assert_eq!(moved.reused, 0);
         // Without spare neighbours, moving searches every list.
         let plain = SeedIndex::build(&seeds, &RvdConfig::default()).unwrap();
         let moved = plain.moved(&current, &RvdConfig::default()).unwrap();
