@@ -261,16 +261,21 @@ pub(crate) fn gather(
 
 /// The items of every part, grouped by seed (a stable counting sort: within a seed, in the
 /// order of the parts and of each part), and the offset of each seed's run (`n + 1`).
-fn by_seed<'a, T: Copy + 'a>(
+///
+/// The scatter, whose writes land anywhere, is the costly part: with several threads each
+/// takes a range of seeds holding about as many items as the others, scans every part and
+/// writes the items of its range, each where the one-thread scatter puts it.
+fn by_seed<'a, T: Copy + Send + Sync + 'a>(
     n: usize,
     parts: impl Iterator<Item = &'a [T]> + Clone,
-    seed_of: impl Fn(&T) -> u32,
+    seed_of: impl Fn(&T) -> u32 + Sync,
 ) -> (Vec<T>, Vec<usize>) {
+    let parts: Vec<&[T]> = parts.collect();
     let mut offsets = vec![0usize; n + 1];
     let mut total = 0;
-    for part in parts.clone() {
+    for part in &parts {
         total += part.len();
-        for item in part {
+        for item in *part {
             offsets[seed_of(item) as usize + 1] += 1;
         }
     }
@@ -279,20 +284,45 @@ fn by_seed<'a, T: Copy + 'a>(
     }
     // Every slot is written once below; any item fills them first (no `Option` per slot,
     // no second pass to unwrap it).
-    let Some(&filler) = parts.clone().find_map(|part| part.first()) else {
+    let Some(&filler) = parts.iter().find_map(|part| part.first()) else {
         return (Vec::new(), offsets);
     };
-    let mut next = offsets.clone();
     let mut out = vec![filler; total];
-    for part in parts {
-        for item in part {
-            let s = seed_of(item) as usize;
-            out[next[s]] = *item;
-            next[s] += 1;
-        }
+    let ranges = rayon::current_num_threads()
+        .min(total / MIN_ITEMS_PER_RANGE)
+        .max(1);
+    let mut bounds = vec![0usize];
+    for k in 1..ranges {
+        let target = k * total / ranges;
+        let b = offsets[..n].partition_point(|&o| o < target);
+        bounds.push(b.max(*bounds.last().expect("starts with 0")));
     }
+    bounds.push(n);
+    let mut slices = Vec::with_capacity(ranges);
+    let mut rest = &mut out[..];
+    for w in bounds.windows(2) {
+        let (slice, tail) = std::mem::take(&mut rest).split_at_mut(offsets[w[1]] - offsets[w[0]]);
+        slices.push((w[0], w[1], slice));
+        rest = tail;
+    }
+    slices.into_par_iter().for_each(|(lo, hi, slice)| {
+        let base = offsets[lo];
+        let mut next: Vec<usize> = offsets[lo..hi].iter().map(|o| o - base).collect();
+        for part in &parts {
+            for item in *part {
+                let s = seed_of(item) as usize;
+                if (lo..hi).contains(&s) {
+                    slice[next[s - lo]] = *item;
+                    next[s - lo] += 1;
+                }
+            }
+        }
+    });
     (out, offsets)
 }
+
+/// Items per seed range at least in [`by_seed`]'s parallel scatter.
+const MIN_ITEMS_PER_RANGE: usize = 16_384;
 
 /// `items` cut into one mutable run per seed at `offsets`.
 fn split_runs<'a, T>(mut items: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [T]> {
@@ -499,4 +529,57 @@ fn push_jacobian(
 /// triangle's (in the chart `(λ1, λ2)`).
 fn chart_cross(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> f64 {
     (b[1] - a[1]) * (c[2] - a[2]) - (b[2] - a[2]) * (c[1] - a[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use meniscus_mesh::rng::SplitMix64;
+
+    /// The grouping is a stable sort by seed (parts in order, items in order within a part),
+    /// on any number of threads, with runs of every size, empty parts and unused seeds.
+    #[test]
+    fn by_seed_is_a_stable_sort_on_any_thread_count() {
+        let n = 5_000;
+        let mut rng = SplitMix64::new(17);
+        let parts: Vec<Vec<(u32, u32)>> = (0..40)
+            .map(|p| {
+                let len = if p % 7 == 3 {
+                    0
+                } else {
+                    (rng.next_u64() % 3_000) as usize
+                };
+                (0..len)
+                    .map(|k| {
+                        // Skewed: a few seeds hold many items, most seeds a few or none.
+                        let r = rng.next_u64() % 100;
+                        let seed = if r < 20 {
+                            r as u32
+                        } else {
+                            (rng.next_u64() % n) as u32
+                        };
+                        (seed, (p * 10_000 + k) as u32)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut expected: Vec<(u32, u32)> = parts.iter().flatten().copied().collect();
+        expected.sort_by_key(|e| e.0);
+        for threads in [1, 2, 3] {
+            let (out, offsets) = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool")
+                .install(|| by_seed(n as usize, parts.iter().map(Vec::as_slice), |e| e.0));
+            assert_eq!(out, expected, "{threads} threads");
+            for s in 0..n as usize {
+                assert!(
+                    out[offsets[s]..offsets[s + 1]]
+                        .iter()
+                        .all(|e| e.0 == s as u32)
+                );
+            }
+            assert_eq!(offsets[n as usize], expected.len());
+        }
+    }
 }
