@@ -13,7 +13,7 @@ use meniscus_cvt::{CvtConfig, CvtDomain, CvtError, CvtReport, Dimension, optimis
 use meniscus_mesh::Adjacency;
 use meniscus_mesh::TriMesh;
 use meniscus_mesh::quality::{angles_deg, smallest_angle_deg};
-use meniscus_rvd::{Point, RvdConfig, RvdError, VoronoiSeeds};
+use meniscus_rvd::{Diagram, Point, RvdConfig, RvdError, VoronoiSeeds};
 use meniscus_topology::{ConformationConfig, DualError, FixReport, conform_prepared, dual_surface};
 use serde::{Deserialize, Serialize};
 
@@ -105,6 +105,10 @@ pub struct Remeshed {
     /// when its seeds are exactly these (isotropic remeshing, no seed without a dual vertex):
     /// the volume stage's diagrams then need no preparation of their own.
     pub prepared_seeds: Option<Arc<VoronoiSeeds<3>>>,
+    /// The diagram of [`Remeshed::seeds`] on the input surface (the conformation check's
+    /// last), under the same condition: the volume stage reads its pieces on `S_adv` instead
+    /// of computing them.
+    pub seeds_diagram: Option<Arc<Diagram<'static, 3>>>,
     /// What was done.
     pub report: RemeshReport,
 }
@@ -204,6 +208,7 @@ fn remesh_on<const D: usize>(
         mut conformation,
         cvt,
         mut prepared,
+        mut diagram,
     } = optimise_and_dualise(
         domain,
         seeds,
@@ -234,6 +239,7 @@ fn remesh_on<const D: usize>(
                 mesh = round.mesh;
                 conformation = round.conformation;
                 prepared = round.prepared;
+                diagram = round.diagram;
                 latest = None;
             } else {
                 latest = Some(round.mesh);
@@ -242,15 +248,18 @@ fn remesh_on<const D: usize>(
     }
     // The dual's vertices are the (spatial parts of the) seeds themselves.
     let seeds_out: Vec<DVec3> = mesh.positions().to_vec();
-    let prepared_seeds = prepared
-        .filter(|p| {
-            p.len() == seeds_out.len()
+    let (prepared_seeds, seeds_diagram) = match prepared {
+        Some(p)
+            if p.len() == seeds_out.len()
                 && p.points()
                     .iter()
                     .zip(&seeds_out)
-                    .all(|(a, b)| *a == b.to_array())
-        })
-        .map(Arc::new);
+                    .all(|(a, b)| *a == b.to_array()) =>
+        {
+            (Some(Arc::new(p)), diagram.map(Arc::new))
+        }
+        _ => (None, None),
+    };
     let report = RemeshReport {
         cvt,
         conformation,
@@ -264,6 +273,7 @@ fn remesh_on<const D: usize>(
         mesh,
         seeds: seeds_out,
         prepared_seeds,
+        seeds_diagram,
         report,
     })
 }
@@ -306,12 +316,14 @@ struct Dualised {
     cvt: CvtReport,
     /// The conformation check's final seeds prepared, when they are spatial (`D = 3`).
     prepared: Option<VoronoiSeeds<3>>,
+    /// Their diagram (the check's last), under the same condition.
+    diagram: Option<Diagram<'static, 3>>,
 }
 
-/// `prepared` as seeds of `R^3`, when `D = 3`.
-fn spatial<const D: usize>(prepared: VoronoiSeeds<D>) -> Option<VoronoiSeeds<3>> {
-    let any: Box<dyn Any> = Box::new(prepared);
-    any.downcast::<VoronoiSeeds<3>>().ok().map(|seeds| *seeds)
+/// `value` as its `R^3` type `U`, when it is one (`D = 3`).
+fn spatial<T: Any, U: Any>(value: T) -> Option<U> {
+    let any: Box<dyn Any> = Box::new(value);
+    any.downcast::<U>().ok().map(|value| *value)
 }
 
 /// One CVT optimisation from `seeds`, the ball-property repair and the dual, adding their
@@ -340,7 +352,7 @@ fn optimise_and_dualise<const D: usize>(
     let mut hints = vec![u32::MAX; as_points.len()];
     let lifted = domain.place_all(&as_points, &mut hints)?;
     // Moved from the seeds of the optimiser's last evaluation, which lie near these.
-    let (conformed, prepared) = conform_prepared(
+    let (conformed, last) = conform_prepared(
         domain.surface(),
         domain.prepared_seeds(&lifted)?,
         &RvdConfig::default(),
@@ -361,7 +373,11 @@ fn optimise_and_dualise<const D: usize>(
         mesh: dual.into_mesh(),
         conformation: conformed.report,
         cvt: report,
-        prepared: spatial(prepared),
+        prepared: spatial(last.prepared),
+        // Owned (a copy of the surface) only where it will be read.
+        diagram: (D == 3)
+            .then(|| last.diagram.into_owned())
+            .and_then(spatial),
     })
 }
 
@@ -402,5 +418,34 @@ mod tests {
         }
         assert!(smallest_angle_deg(&mesh) < 30.0);
         assert_eq!(relax_small_angles(&mesh, 0.0), positions);
+    }
+
+    /// Isotropic remeshing hands the volume stage its seeds prepared and their diagram on the
+    /// input surface (the same bits as computing it again); anisotropic remeshing neither.
+    #[test]
+    fn isotropic_remeshing_hands_over_its_seeds_diagram() {
+        let mesh = icosphere(DVec3::ZERO, 1.0, 3);
+        let seeds: Vec<DVec3> = mesh.positions().iter().step_by(3).copied().collect();
+        let mut config = RemeshConfig::default();
+        config.cvt.lloyd_iterations = 2;
+        config.cvt.lbfgs_iterations = 2;
+        let remeshed = remesh(&mesh, &seeds, &config).expect("remesh");
+        let prepared = remeshed.prepared_seeds.as_deref().expect("prepared seeds");
+        let diagram = remeshed.seeds_diagram.as_deref().expect("diagram");
+        let points: Vec<[f64; 3]> = remeshed.seeds.iter().map(|p| p.to_array()).collect();
+        assert_eq!(diagram.seeds(), &points[..]);
+        let surface = meniscus_rvd::Surface::from_mesh(&mesh).expect("surface");
+        assert_eq!(diagram.surface().points(), surface.points());
+        assert_eq!(diagram.surface().triangles(), surface.triangles());
+        let again = Diagram::of_prepared(&surface, prepared);
+        assert_eq!(diagram.combinatorics(), again.combinatorics());
+        assert_eq!(diagram.piece_count(), again.piece_count());
+
+        config.cvt.dimension = Dimension::Anisotropic {
+            factor: 0.1,
+            max_scaled_curvature: None,
+        };
+        let lifted = remesh(&mesh, &seeds, &config).expect("anisotropic remesh");
+        assert!(lifted.prepared_seeds.is_none() && lifted.seeds_diagram.is_none());
     }
 }

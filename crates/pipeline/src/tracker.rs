@@ -16,7 +16,7 @@ use meniscus_mesh::quality::{QualityReport, smallest_angle_deg};
 use meniscus_mesh::refine::split_long_edges;
 use meniscus_mesh::smooth::SmoothReport;
 use meniscus_mesh::{MeshError, Openness, TriMesh};
-use meniscus_rvd::VoronoiSeeds;
+use meniscus_rvd::{Diagram, VoronoiSeeds};
 use meniscus_topology::{IntersectionReport, self_intersections, triangle_clearances};
 use meniscus_volume::{VolumeConfig, VolumeError, VolumeProblem, VolumeReport};
 use serde::{Deserialize, Serialize};
@@ -970,7 +970,10 @@ fn run_attempt(
         Some(remeshed.report),
         remeshed.mesh,
         &remeshed.seeds,
-        remeshed.prepared_seeds.as_deref(),
+        remeshed
+            .prepared_seeds
+            .as_deref()
+            .map(|p| (p, remeshed.seeds_diagram.as_deref())),
     )
 }
 
@@ -982,7 +985,7 @@ fn finish_attempt(
     remesh: Option<RemeshReport>,
     mesh: TriMesh,
     seeds: &[DVec3],
-    prepared: Option<&VoronoiSeeds<3>>,
+    prepared: Option<(&VoronoiSeeds<3>, Option<&Diagram<'static, 3>>)>,
 ) -> Result<Result<(TriMesh, KeptAttempt), Retryable>, TrackerError> {
     let step = inputs.step;
     let started = Instant::now();
@@ -1004,10 +1007,11 @@ fn finish_attempt(
             }
             // Prepared once for every hold round: the rounds differ only in their caps.
             let problem = match prepared {
-                Some(prepared) => VolumeProblem::with_prepared_seeds(
+                Some((prepared, diagram)) => VolumeProblem::with_prepared_seeds(
                     &mesh,
                     inputs.advected,
                     prepared,
+                    diagram,
                     inputs.defects,
                 ),
                 None => VolumeProblem::new(&mesh, inputs.advected, seeds, inputs.defects),

@@ -52,6 +52,19 @@ pub(crate) struct Line {
     pub(crate) code: u32,
 }
 
+impl Line {
+    /// A line that carries only its code: what a replayed piece ([`crate::Diagram`]) needs,
+    /// since [`crate::Piece`] reads nothing else of its lines.
+    pub(crate) fn code_only(code: u32) -> Self {
+        Line {
+            row: [0.0; 3],
+            abs: 0.0,
+            g: [0.0; 3],
+            code,
+        }
+    }
+}
+
 /// A polygon vertex: barycentric coordinates with an error bound, the lines it lies on
 /// (incoming edge, outgoing edge; indices into the line list).
 #[derive(Clone, Copy, Debug)]
@@ -61,6 +74,19 @@ pub(crate) struct Vert {
     err: f64,
     pub(crate) lin: u32,
     pub(crate) lout: u32,
+}
+
+impl Vert {
+    /// A stored vertex handed out again ([`crate::Diagram`]): its coordinates and lines, no
+    /// error bound (pieces do not read it).
+    pub(crate) fn replayed(lam: [f64; 3], lin: u32, lout: u32) -> Self {
+        Vert {
+            lam,
+            err: 0.0,
+            lin,
+            lout,
+        }
+    }
 }
 
 /// A polygon vertex's position relative to the current seed, and its squared norm.

@@ -20,7 +20,7 @@ use crate::surface::squared_distance;
 use crate::{Point, RvdConfig, RvdError, Surface};
 
 /// Triangles per block: the unit of parallel work and of the fixed-order reduction.
-const BLOCK_TRIANGLES: usize = 512;
+pub(crate) const BLOCK_TRIANGLES: usize = 512;
 /// Walk steps before the nearest-seed search falls back to a BVH query.
 const MAX_WALK_STEPS: usize = 16;
 
@@ -310,6 +310,38 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             gi = gb;
         }
         seeds.nearest(a, query)
+    }
+}
+
+/// What hands out a diagram's pieces block by block: the kernel computing them
+/// ([`RestrictedVoronoi`]) or a stored diagram replaying them ([`crate::Diagram`]). Both give
+/// the same pieces (the same bits) in the same blocks and order for the same seeds on the same
+/// surface, so an integrator folded over either gives the same result.
+pub trait PieceBlocks<const D: usize>: Sync {
+    /// The most triangles one block visits (a size hint for the accumulators).
+    fn block_triangles(&self) -> usize;
+
+    /// Folds the pieces of each block into an accumulator of its own (see
+    /// [`RestrictedVoronoi::fold_blocks`]); the accumulators come in block order.
+    fn fold_blocks<A, F, V>(&self, init: F, fold: V) -> Vec<A>
+    where
+        A: Send,
+        F: Fn() -> A + Sync + Send,
+        V: Fn(&mut A, &Piece<'_, D>) + Sync + Send;
+}
+
+impl<const D: usize> PieceBlocks<D> for RestrictedVoronoi<'_, D> {
+    fn block_triangles(&self) -> usize {
+        RestrictedVoronoi::block_triangles(self)
+    }
+
+    fn fold_blocks<A, F, V>(&self, init: F, fold: V) -> Vec<A>
+    where
+        A: Send,
+        F: Fn() -> A + Sync + Send,
+        V: Fn(&mut A, &Piece<'_, D>) + Sync + Send,
+    {
+        RestrictedVoronoi::fold_blocks(self, init, fold)
     }
 }
 

@@ -46,7 +46,9 @@
 //! [`DualTriangle`]s are oriented like the surface). The volume stage integrates its cone
 //! volumes and walls over every piece with its labelled vertices (a [`PolygonIntegrator`]);
 //! its seeds stay put while the surface moves, so it prepares them once ([`VoronoiSeeds`])
-//! and builds each diagram with [`RestrictedVoronoi::with_seeds`].
+//! and builds each diagram with [`RestrictedVoronoi::with_seeds`], or reads the pieces of a
+//! diagram stored earlier ([`Diagram`], [`Diagram::into_owned`]) through [`PieceBlocks`],
+//! which both implement with the same blocks, order and bits.
 
 // Fixed-size coordinate arrays are indexed by dimension throughout: index loops read best.
 #![allow(clippy::needless_range_loop)]
@@ -64,7 +66,7 @@ mod stored;
 mod surface;
 
 pub use combinatorics::{CellComponent, Combinatorics, DualTriangle, VoronoiEdge};
-pub use diagram::RestrictedVoronoi;
+pub use diagram::{PieceBlocks, RestrictedVoronoi};
 pub use error::RvdError;
 pub use integrate::{
     CellMoments, CvtIntegrator, CvtMoments, DensityCvtIntegrator, PolygonIntegrator,

@@ -1,12 +1,14 @@
 //! The diagram stored: every piece with its labelled vertices, indexed per seed (what the
 //! volume stage and the conformation checks read).
 
+use std::borrow::Cow;
+
 use rayon::prelude::*;
 
-use crate::clip::{FIRST_EDGE_CODE, is_edge};
-use crate::diagram::RestrictedVoronoi;
-use crate::piece::{EdgeSupport, VertexLabel, chart_cross, edge_of_code};
-use crate::{Point, Surface};
+use crate::clip::{FIRST_EDGE_CODE, Line, Tri, Vert, is_edge};
+use crate::diagram::{BLOCK_TRIANGLES, PieceBlocks, RestrictedVoronoi};
+use crate::piece::{EdgeSupport, Piece, VertexLabel, chart_cross, edge_of_code};
+use crate::{Point, Surface, VoronoiSeeds};
 
 /// A stored polygon vertex: barycentric coordinates in its triangle and the two lines it lies
 /// on (incoming and outgoing polygon edge), each a triangle line code or a seed input index.
@@ -27,9 +29,11 @@ pub(crate) struct StoredPiece {
 }
 
 /// Every piece of a restricted Voronoi diagram, in triangle order, with a per-seed index.
-/// Built by [`RestrictedVoronoi::diagram`].
+/// Built by [`RestrictedVoronoi::diagram`], which borrows the surface;
+/// [`Diagram::into_owned`] copies it in, so that the diagram can outlive it (a later stage
+/// reads the pieces again with [`PieceBlocks`] instead of computing them).
 pub struct Diagram<'s, const D: usize> {
-    surface: &'s Surface<D>,
+    surface: Cow<'s, Surface<D>>,
     seeds: Vec<Point<D>>,
     pub(crate) pieces: Vec<StoredPiece>,
     pub(crate) vertices: Vec<StoredVertex>,
@@ -41,6 +45,13 @@ pub struct Diagram<'s, const D: usize> {
 impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     /// Computes and stores every piece (memory: about 100 bytes per piece).
     pub fn diagram(&self) -> Diagram<'s, D> {
+        self.stored_on(self.surface())
+    }
+
+    /// [`Self::diagram`], borrowing `surface` (this diagram's own) for its own lifetime, so
+    /// that the result does not borrow the seeds.
+    fn stored_on<'t>(&self, surface: &'t Surface<D>) -> Diagram<'t, D> {
+        debug_assert!(std::ptr::eq(surface, self.surface()));
         // Room for a block's pieces from the start (growing by doubling copies each list
         // about once more): about three pieces per triangle, of about five vertices.
         let pieces_per_block = 3 * self.block_triangles();
@@ -99,7 +110,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             *slot += 1;
         }
         Diagram {
-            surface: self.surface(),
+            surface: Cow::Borrowed(surface),
             seeds: self.seeds().to_vec(),
             pieces,
             vertices,
@@ -109,10 +120,40 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
     }
 }
 
+impl<const D: usize> std::fmt::Debug for Diagram<'_, D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Diagram")
+            .field("seeds", &self.seeds.len())
+            .field("triangles", &self.surface.triangle_count())
+            .field("pieces", &self.pieces.len())
+            .finish()
+    }
+}
+
 impl<'s, const D: usize> Diagram<'s, D> {
+    /// The stored diagram of prepared `seeds` on `surface`: that of
+    /// `RestrictedVoronoi::with_seeds(surface, seeds).diagram()`, borrowing only the surface.
+    pub fn of_prepared(surface: &'s Surface<D>, seeds: &VoronoiSeeds<D>) -> Self {
+        RestrictedVoronoi::with_seeds(surface, seeds).stored_on(surface)
+    }
+}
+
+impl<const D: usize> Diagram<'_, D> {
     /// The surface.
-    pub fn surface(&self) -> &'s Surface<D> {
-        self.surface
+    pub fn surface(&self) -> &Surface<D> {
+        &self.surface
+    }
+
+    /// The diagram with its own copy of the surface (none made if it has one already).
+    pub fn into_owned(self) -> Diagram<'static, D> {
+        Diagram {
+            surface: Cow::Owned(self.surface.into_owned()),
+            seeds: self.seeds,
+            pieces: self.pieces,
+            vertices: self.vertices,
+            by_seed: self.by_seed,
+            seed_offsets: self.seed_offsets,
+        }
     }
 
     /// The seeds (input order).
@@ -142,6 +183,74 @@ impl<'s, const D: usize> Diagram<'s, D> {
     pub fn pieces_of_seed(&self, seed: usize) -> impl Iterator<Item = PieceView<'_, D>> + '_ {
         let range = self.seed_offsets[seed] as usize..self.seed_offsets[seed + 1] as usize;
         self.by_seed[range].iter().map(|&k| self.piece(k as usize))
+    }
+}
+
+/// The stored pieces handed out again in the kernel's blocks and order, each as the kernel
+/// handed it: the same coordinates, lines and labels, so an integrator gives the same bits.
+impl<const D: usize> PieceBlocks<D> for Diagram<'_, D> {
+    fn block_triangles(&self) -> usize {
+        BLOCK_TRIANGLES.min(self.surface.triangle_count())
+    }
+
+    fn fold_blocks<A, F, V>(&self, init: F, fold: V) -> Vec<A>
+    where
+        A: Send,
+        F: Fn() -> A + Sync + Send,
+        V: Fn(&mut A, &Piece<'_, D>) + Sync + Send,
+    {
+        let surface: &Surface<D> = &self.surface;
+        let blocks = surface.triangle_count().div_ceil(BLOCK_TRIANGLES);
+        // Stored codes are input indices already: the pieces map them through the identity.
+        let identity: Vec<u32> = (0..self.seeds.len() as u32).collect();
+        (0..blocks)
+            .into_par_iter()
+            .map_init(
+                || (Vec::<Vert>::new(), Vec::<Line>::new()),
+                |(verts, lines), b| {
+                    let first = self
+                        .pieces
+                        .partition_point(|p| (p.triangle as usize) < b * BLOCK_TRIANGLES);
+                    let last = self
+                        .pieces
+                        .partition_point(|p| (p.triangle as usize) < (b + 1) * BLOCK_TRIANGLES);
+                    let mut acc = init();
+                    for stored in &self.pieces[first..last] {
+                        let tri = Tri::new(surface, stored.triangle as usize);
+                        // The edges at lines 0, 1 and 2, as the clipper has them (a whole
+                        // triangle is the piece whose vertices lie on those only).
+                        lines.clear();
+                        lines.extend((0..3).map(|m| Line::code_only(FIRST_EDGE_CODE + m)));
+                        let mut line_of = |code: u32| {
+                            if is_edge(code) {
+                                code - FIRST_EDGE_CODE
+                            } else {
+                                lines.push(Line::code_only(code));
+                                lines.len() as u32 - 1
+                            }
+                        };
+                        verts.clear();
+                        let range = stored.first as usize..(stored.first + stored.count) as usize;
+                        for v in &self.vertices[range] {
+                            let (lin, lout) = (line_of(v.lin), line_of(v.lout));
+                            verts.push(Vert::replayed(v.lam, lin, lout));
+                        }
+                        fold(
+                            &mut acc,
+                            &Piece {
+                                tri: &tri,
+                                seed: stored.seed,
+                                seed_point: &self.seeds[stored.seed as usize],
+                                verts,
+                                lines,
+                                original: &identity,
+                            },
+                        );
+                    }
+                    acc
+                },
+            )
+            .collect()
     }
 }
 
@@ -196,7 +305,7 @@ impl<'d, const D: usize> PieceView<'d, D> {
     /// Position of vertex `k` in `R^D`.
     pub fn point(&self, k: usize) -> Point<D> {
         let lam = self.vertex(k).lam;
-        let surface = self.diagram.surface;
+        let surface = &self.diagram.surface;
         let [a, b, c] = surface.triangles()[self.triangle()].map(|v| &surface.points()[v as usize]);
         std::array::from_fn(|d| lam[0] * a[d] + lam[1] * b[d] + lam[2] * c[d])
     }

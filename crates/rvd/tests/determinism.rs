@@ -4,7 +4,10 @@
 mod common;
 
 use common::*;
-use meniscus_rvd::{Point, RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds};
+use meniscus_rvd::{
+    EdgeSupport, Piece, PieceBlocks, Point, RestrictedVoronoi, RvdConfig, Surface, VertexLabel,
+    VoronoiSeeds,
+};
 
 fn run<const D: usize>(
     surface: &Surface<D>,
@@ -133,4 +136,93 @@ fn shared_seeds_give_the_same_diagrams() {
         assert!(own.1 > 0 && own.2 > 0, "{name}: an empty diagram");
         assert!(own == shared, "{name}: shared seeds change the diagram");
     }
+}
+
+/// Everything a piece tells, as bits: what an integrator could read of it.
+#[derive(Debug, PartialEq)]
+struct PieceRecord {
+    triangle: usize,
+    seed: usize,
+    seed_point: Vec<u64>,
+    corners: Vec<u64>,
+    corner_vertices: [u32; 3],
+    triangle_area: u64,
+    whole: bool,
+    points: Vec<u64>,
+    barycentric: Vec<u64>,
+    labels: Vec<VertexLabel>,
+    supports: Vec<EdgeSupport>,
+    area: u64,
+}
+
+fn record<const D: usize>(piece: &Piece<'_, D>) -> PieceRecord {
+    let bits = |p: &[f64]| p.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let n = piece.len();
+    PieceRecord {
+        triangle: piece.triangle(),
+        seed: piece.seed(),
+        seed_point: bits(piece.seed_point()),
+        corners: piece.corners().iter().flat_map(|c| bits(&c[..])).collect(),
+        corner_vertices: piece.corner_vertices(),
+        triangle_area: piece.triangle_area().to_bits(),
+        whole: piece.is_whole_triangle(),
+        points: (0..n).flat_map(|k| bits(&piece.point(k))).collect(),
+        barycentric: (0..n).flat_map(|k| bits(&piece.barycentric(k))).collect(),
+        labels: (0..n).map(|k| piece.label(k)).collect(),
+        supports: (0..n).map(|k| piece.edge_support(k)).collect(),
+        area: piece.area().to_bits(),
+    }
+}
+
+/// The records of every piece, block by block, and the block size hint.
+fn blocks_of<const D: usize>(source: &impl PieceBlocks<D>) -> (Vec<Vec<PieceRecord>>, usize) {
+    let blocks = source.fold_blocks(Vec::new, |list: &mut Vec<PieceRecord>, piece| {
+        list.push(record(piece))
+    });
+    (blocks, source.block_triangles())
+}
+
+fn check_replay<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>]) {
+    let rvd = RestrictedVoronoi::new(surface, seeds, &RvdConfig::default()).unwrap();
+    let computed = blocks_of(&rvd);
+    assert!(computed.0.len() > 1, "{name}: one block only");
+    assert!(
+        computed.0.iter().flatten().any(|p| p.whole)
+            && computed.0.iter().flatten().any(|p| !p.whole),
+        "{name}: whole and cut pieces both wanted"
+    );
+    let stored = rvd.diagram();
+    let owned = rvd.diagram().into_owned();
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (from_stored, from_owned) = pool.install(|| (blocks_of(&stored), blocks_of(&owned)));
+        assert!(
+            from_stored == computed,
+            "{name}: the stored diagram's pieces differ ({threads} threads)"
+        );
+        assert!(
+            from_owned == computed,
+            "{name}: the owned diagram's pieces differ ({threads} threads)"
+        );
+    }
+}
+
+#[test]
+fn stored_diagrams_replay_the_kernels_pieces() {
+    let mesh = sphere(30);
+    let surface = Surface::from_mesh(&mesh).unwrap();
+    let (points, normals) = surface_points(&mesh, 1500, 0.01, 11);
+    check_replay("sphere 3d", &surface, &to_points3(&points));
+    let lifted = Surface::lifted(&mesh, 0.1).unwrap();
+    check_replay(
+        "sphere 6d",
+        &lifted,
+        &meniscus_rvd::lift_seeds(&points, &normals, 0.1).unwrap(),
+    );
+    // Fewer seeds than triangles: most pieces are whole triangles.
+    let (few, _) = surface_points(&mesh, 200, 0.01, 12);
+    check_replay("sphere, 200 seeds", &surface, &to_points3(&few));
 }

@@ -19,8 +19,7 @@
 use std::collections::BTreeSet;
 
 use meniscus_rvd::{
-    Combinatorics, Diagram, EdgeSupport, Point, RestrictedVoronoi, RvdConfig, RvdError, Surface,
-    VoronoiSeeds,
+    Combinatorics, Diagram, EdgeSupport, Point, RvdConfig, RvdError, Surface, VoronoiSeeds,
 };
 use serde::{Deserialize, Serialize};
 
@@ -331,7 +330,7 @@ pub struct Conformed<const D: usize> {
 /// Checks the diagram of `seeds` on `surface` and inserts seeds (see [`InsertionRule`]) until
 /// it has the topological ball property or the budget of `config` is spent. The budget
 /// running out is not an error: [`FixReport::conforming`] says whether it worked. Fails only
-/// where [`RestrictedVoronoi::new`] does (bad seeds or kernel configuration).
+/// where [`meniscus_rvd::RestrictedVoronoi::new`] does (bad seeds or kernel configuration).
 pub fn conform<const D: usize>(
     surface: &Surface<D>,
     seeds: &[Point<D>],
@@ -342,16 +341,26 @@ pub fn conform<const D: usize>(
     conform_prepared(surface, prepared, rvd_config, config).map(|(conformed, _)| conformed)
 }
 
+/// What [`conform_prepared`] returns besides [`Conformed`]: the final seeds prepared, for
+/// diagrams of them on other surfaces, and their stored diagram on the checked surface, for
+/// stages that read its pieces again.
+pub struct ConformedDiagram<'s, const D: usize> {
+    /// [`Conformed::seeds`], prepared for the kernel.
+    pub prepared: VoronoiSeeds<D>,
+    /// The last diagram: that of [`Conformed::seeds`] on the surface.
+    pub diagram: Diagram<'s, D>,
+}
+
 /// [`conform`] from seeds already prepared for the kernel (their points are the seeds), for
 /// instance moved from an optimiser's last evaluation; also returns the final seeds prepared
-/// ([`Conformed::seeds`]), for diagrams of them on other surfaces. Rounds that insert seeds
-/// prepare theirs with `rvd_config`. The result is [`conform`]'s with the same seeds.
-pub fn conform_prepared<const D: usize>(
-    surface: &Surface<D>,
+/// and their diagram ([`ConformedDiagram`]). Rounds that insert seeds prepare theirs with
+/// `rvd_config`. The result is [`conform`]'s with the same seeds.
+pub fn conform_prepared<'s, const D: usize>(
+    surface: &'s Surface<D>,
     prepared: VoronoiSeeds<D>,
     rvd_config: &RvdConfig,
     config: &ConformationConfig,
-) -> Result<(Conformed<D>, VoronoiSeeds<D>), RvdError> {
+) -> Result<(Conformed<D>, ConformedDiagram<'s, D>), RvdError> {
     let mut seeds = prepared.points().to_vec();
     let mut prepared = Some(prepared);
     let mut rounds = Vec::new();
@@ -363,8 +372,7 @@ pub fn conform_prepared<const D: usize>(
             Some(p) => p,
             None => VoronoiSeeds::new(&seeds, rvd_config)?,
         };
-        let rvd = RestrictedVoronoi::with_seeds(surface, &current);
-        let diagram = rvd.diagram();
+        let diagram = Diagram::of_prepared(surface, &current);
         let combinatorics = diagram.combinatorics();
         diagrams_computed += 1;
         let check = check_conformation(&combinatorics, seeds.len());
@@ -393,7 +401,10 @@ pub fn conform_prepared<const D: usize>(
                         last_check: check,
                     },
                 },
-                current,
+                ConformedDiagram {
+                    prepared: current,
+                    diagram,
+                },
             ));
         }
         let mut round = InsertionCounts::default();

@@ -20,8 +20,9 @@ pub mod intersection;
 
 pub use clearance::triangle_clearances;
 pub use conformation::{
-    ConformationConfig, ConformationReport, Conformed, FixReport, InsertionCounts, InsertionRule,
-    RoundReport, Violation, ViolationCounts, check_conformation, conform, conform_prepared,
+    ConformationConfig, ConformationReport, Conformed, ConformedDiagram, FixReport,
+    InsertionCounts, InsertionRule, RoundReport, Violation, ViolationCounts, check_conformation,
+    conform, conform_prepared,
 };
 pub use dual::{DualError, DualSurface, dual_surface};
 pub use intersection::{

@@ -98,7 +98,9 @@ fn check_fix_in<const D: usize>(
     assert_eq!(again.seeds, fixed.seeds, "{name}");
     assert_eq!(again.combinatorics, fixed.combinatorics, "{name}");
     assert_eq!(again.report, fixed.report, "{name}");
-    assert_eq!(last.points(), fixed.seeds.as_slice(), "{name}");
+    assert_eq!(last.prepared.points(), fixed.seeds.as_slice(), "{name}");
+    assert_eq!(last.diagram.seeds(), fixed.seeds.as_slice(), "{name}");
+    assert_eq!(last.diagram.combinatorics(), fixed.combinatorics, "{name}");
     let r = &fixed.report;
     assert!(
         before(&r.initial),

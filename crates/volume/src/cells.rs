@@ -10,7 +10,7 @@
 use std::ops::Range;
 
 use glam::DVec3;
-use meniscus_rvd::{EdgeSupport, Piece, RestrictedVoronoi, VertexLabel};
+use meniscus_rvd::{EdgeSupport, Piece, PieceBlocks, VertexLabel};
 use rayon::prelude::*;
 
 /// One end of an arc of a seed pair `(i, j)` on one surface.
@@ -184,7 +184,7 @@ impl CellIntegrator<'_> {
 /// the surface, or none). Per-cell sums add each block's partial sum in block order; lists
 /// keep the traversal order (both independent of the number of threads).
 pub(crate) fn gather(
-    rvd: &RestrictedVoronoi<'_, 3>,
+    rvd: &impl PieceBlocks<3>,
     seeds: &[DVec3],
     origin: DVec3,
     jacobian: Option<&JacobianInput<'_>>,

@@ -84,6 +84,17 @@ pub enum VolumeError {
         /// The documented range it violates.
         expected: &'static str,
     },
+    /// A stored diagram handed in for a surface is not that of the seeds on it: its `what`
+    /// (`"seed"`, `"vertex"` or `"triangle"`) number `index` differs (`None`: their counts
+    /// differ).
+    ForeignDiagram {
+        /// Which surface.
+        surface: SurfaceRole,
+        /// What differs first.
+        what: &'static str,
+        /// Which one (`None`: the counts differ).
+        index: Option<usize>,
+    },
     /// The restricted Voronoi diagram of the seeds on a surface failed (the kernel's error
     /// names the seed, vertex or triangle).
     Rvd {
@@ -155,6 +166,20 @@ impl fmt::Display for VolumeError {
             VolumeError::BadConfig { field, expected } => {
                 write!(f, "configuration field `{field}` must be {expected}")
             }
+            VolumeError::ForeignDiagram {
+                surface,
+                what,
+                index,
+            } => match index {
+                Some(k) => write!(
+                    f,
+                    "the stored diagram given for {surface} is not that of its seeds: {what} {k} differs"
+                ),
+                None => write!(
+                    f,
+                    "the stored diagram given for {surface} is not that of its seeds: the {what} counts differ"
+                ),
+            },
             VolumeError::Rvd { surface, source } => {
                 write!(f, "restricted Voronoi diagram on {surface}: {source}")
             }

@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
-use meniscus_rvd::{RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds};
+use meniscus_rvd::{Diagram, RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds};
 use rayon::prelude::*;
 
 use crate::cells::{CellSide, JacobianInput, gather};
@@ -251,24 +251,32 @@ impl<'a> Evaluator<'a> {
             s_adv,
             seeds,
             Prepared::Owned(Box::new(prepared)),
+            None,
             origin,
             sources,
         )
     }
 
-    /// [`Self::new`] with `seeds` already prepared (`prepared`, whose points they are).
+    /// [`Self::new`] with `seeds` already prepared (`prepared`, whose points they are) and,
+    /// when the caller has it, their stored diagram on `s_adv` (`stored_adv`, read instead of
+    /// computed; [`VolumeError::ForeignDiagram`] if it is not that one).
     pub fn with_prepared(
         s_adv: &'a TriMesh,
         seeds: &[DVec3],
         prepared: Prepared<'a>,
+        stored_adv: Option<&Diagram<'_, 3>>,
         origin: DVec3,
         sources: Option<&[f64]>,
     ) -> Result<Self, VolumeError> {
+        let pieces = match stored_adv {
+            Some(diagram) => PiecesFrom::Stored(prepared.get(), diagram),
+            None => PiecesFrom::Kernel(prepared.get()),
+        };
         let adv = surface_cells(
             s_adv,
             SurfaceRole::Advected,
             seeds,
-            prepared.get(),
+            pieces,
             origin,
             None,
             sources,
@@ -316,7 +324,7 @@ impl<'a> Evaluator<'a> {
             s_new,
             SurfaceRole::New,
             &self.seeds,
-            self.prepared.get(),
+            PiecesFrom::Kernel(self.prepared.get()),
             self.origin,
             jacobian_input.as_ref(),
             None,
@@ -460,12 +468,13 @@ struct Wall {
     exact: bool,
 }
 
-/// The per-cell contributions of one surface (diagram computed here, on the prepared seeds).
+/// The per-cell contributions of one surface, from a diagram computed here or a stored one
+/// (see [`PiecesFrom`]): the same bits either way.
 fn surface_cells(
     mesh: &TriMesh,
     role: SurfaceRole,
     seeds: &[DVec3],
-    prepared: &VoronoiSeeds<3>,
+    pieces: PiecesFrom<'_>,
     origin: DVec3,
     jacobian: Option<&JacobianInput<'_>>,
     sources: Option<&[f64]>,
@@ -475,6 +484,65 @@ fn surface_cells(
         source,
     };
     let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
-    let rvd = RestrictedVoronoi::with_seeds(&surface, prepared);
-    Ok(gather(&rvd, seeds, origin, jacobian, sources))
+    match pieces {
+        PiecesFrom::Stored(prepared, diagram) => {
+            check_stored(diagram, &surface, prepared, role)?;
+            Ok(gather(diagram, seeds, origin, jacobian, sources))
+        }
+        PiecesFrom::Kernel(prepared) => {
+            let rvd = RestrictedVoronoi::with_seeds(&surface, prepared);
+            Ok(gather(&rvd, seeds, origin, jacobian, sources))
+        }
+    }
+}
+
+/// Where a surface's pieces come from.
+#[derive(Clone, Copy)]
+enum PiecesFrom<'p> {
+    /// A diagram of the prepared seeds computed on the surface.
+    Kernel(&'p VoronoiSeeds<3>),
+    /// A stored diagram of the prepared seeds, said to be on the surface (checked).
+    Stored(&'p VoronoiSeeds<3>, &'p Diagram<'p, 3>),
+}
+
+/// `Ok` when `diagram` is that of `prepared`'s points on `surface` (the same bits), else
+/// [`VolumeError::ForeignDiagram`] naming the first difference.
+fn check_stored(
+    diagram: &Diagram<'_, 3>,
+    surface: &Surface<3>,
+    prepared: &VoronoiSeeds<3>,
+    role: SurfaceRole,
+) -> Result<(), VolumeError> {
+    let bits = |p: &[f64; 3]| p.map(f64::to_bits);
+    let first_difference = |what: &'static str, a: &[[f64; 3]], b: &[[f64; 3]]| {
+        if a.len() != b.len() {
+            return Some((what, None));
+        }
+        a.iter()
+            .zip(b)
+            .position(|(x, y)| bits(x) != bits(y))
+            .map(|k| (what, Some(k)))
+    };
+    let theirs = diagram.surface();
+    let difference = first_difference("seed", diagram.seeds(), prepared.points())
+        .or_else(|| first_difference("vertex", theirs.points(), surface.points()))
+        .or_else(|| {
+            let (a, b) = (theirs.triangles(), surface.triangles());
+            if a.len() != b.len() {
+                Some(("triangle", None))
+            } else {
+                a.iter()
+                    .zip(b)
+                    .position(|(x, y)| x != y)
+                    .map(|k| ("triangle", Some(k)))
+            }
+        });
+    match difference {
+        None => Ok(()),
+        Some((what, index)) => Err(VolumeError::ForeignDiagram {
+            surface: role,
+            what,
+            index,
+        }),
+    }
 }

@@ -41,7 +41,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
-use meniscus_rvd::VoronoiSeeds;
+use meniscus_rvd::{Diagram, VoronoiSeeds};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -365,12 +365,17 @@ impl<'a> VolumeProblem<'a> {
     }
 
     /// [`Self::new`] with the seeds already prepared for the kernel (their points are the
-    /// seeds), for instance by the conformation check of the remeshing that made `s_new`:
-    /// the same result, without preparing them again.
+    /// seeds), for instance by the conformation check of the remeshing that made `s_new`,
+    /// and, when the caller has it, their stored diagram on `s_adv` (`stored_adv`: that
+    /// check's last diagram, when it checked `s_adv`), read instead of computed. The same
+    /// result, without preparing the seeds or computing that diagram again. Fails also with
+    /// [`VolumeError::ForeignDiagram`] when `stored_adv` is not the diagram of these seeds on
+    /// `s_adv`.
     pub fn with_prepared_seeds(
         s_new: &'a TriMesh,
         s_adv: &'a TriMesh,
         prepared: &'a VoronoiSeeds<3>,
+        stored_adv: Option<&Diagram<'_, 3>>,
         sources: Option<&[f64]>,
     ) -> Result<Self, VolumeError> {
         let seeds: Vec<DVec3> = prepared
@@ -378,14 +383,14 @@ impl<'a> VolumeProblem<'a> {
             .iter()
             .map(|&p| DVec3::from_array(p))
             .collect();
-        Self::build(s_new, s_adv, &seeds, Some(prepared), sources)
+        Self::build(s_new, s_adv, &seeds, Some((prepared, stored_adv)), sources)
     }
 
     fn build(
         s_new: &'a TriMesh,
         s_adv: &'a TriMesh,
         seeds: &[DVec3],
-        prepared: Option<&'a VoronoiSeeds<3>>,
+        prepared: Option<(&'a VoronoiSeeds<3>, Option<&Diagram<'_, 3>>)>,
         sources: Option<&[f64]>,
     ) -> Result<Self, VolumeError> {
         let start = Instant::now();
@@ -402,10 +407,11 @@ impl<'a> VolumeProblem<'a> {
         }
         let origin = default_origin(s_new, s_adv);
         let evaluator = match prepared {
-            Some(prepared) => Evaluator::with_prepared(
+            Some((prepared, stored_adv)) => Evaluator::with_prepared(
                 s_adv,
                 seeds,
                 Prepared::Borrowed(prepared),
+                stored_adv,
                 origin,
                 sources,
             )?,

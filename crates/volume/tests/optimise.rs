@@ -8,10 +8,10 @@ use common::*;
 use glam::DVec3;
 use meniscus_mesh::generators::icosphere;
 use meniscus_mesh::{QualityReport, TriMesh};
-use meniscus_rvd::{RvdConfig, VoronoiSeeds};
+use meniscus_rvd::{Diagram, RvdConfig, Surface, VoronoiSeeds};
 use meniscus_volume::{
-    StopReason, VolumeConfig, VolumeError, VolumeProblem, local_volumes, optimise_volume,
-    optimise_volume_capped, optimise_volume_with_sources,
+    StopReason, SurfaceRole, VolumeConfig, VolumeError, VolumeProblem, local_volumes,
+    optimise_volume, optimise_volume_capped, optimise_volume_with_sources,
 };
 
 struct Case {
@@ -449,7 +449,7 @@ fn sources_set_the_local_volumes_aimed_at() {
     // Cell by cell: each local volume is its share of the sources, c times the area of the
     // cell on S_adv (the masses of the kernel's CVT pass).
     let after = local_volumes(&mesh, &s_adv, &seeds).unwrap();
-    let surface = meniscus_rvd::Surface::from_mesh(&s_adv).unwrap();
+    let surface = Surface::from_mesh(&s_adv).unwrap();
     let points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
     let cells = meniscus_rvd::RestrictedVoronoi::new(&surface, &points, &Default::default())
         .unwrap()
@@ -611,12 +611,77 @@ fn a_prepared_problem_serves_every_set_of_caps() {
     // With the seeds prepared by the caller, the same.
     let points: Vec<[f64; 3]> = seeds.iter().map(|p| p.to_array()).collect();
     let prepared = VoronoiSeeds::new(&points, &RvdConfig::default()).unwrap();
-    let shared = VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, None).unwrap();
+    let shared = VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, None, None).unwrap();
     let (mesh, report) = shared.optimise(Some(&every_fifth), &config).unwrap();
     let (fresh, fresh_report) =
         optimise_volume_capped(&s_new, &s_adv, &seeds, None, &every_fifth, &config).unwrap();
     assert_eq!(mesh.positions(), fresh.positions());
     assert_eq!(report.after, fresh_report.after);
+    // And with their stored diagram on S_adv, read instead of computed (owned, as the
+    // pipeline hands it over).
+    let adv_surface = Surface::from_mesh(&s_adv).unwrap();
+    let stored = Diagram::of_prepared(&adv_surface, &prepared).into_owned();
+    drop(adv_surface);
+    let read =
+        VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&stored), None).unwrap();
+    let (mesh, report) = read.optimise(Some(&every_fifth), &config).unwrap();
+    assert_eq!(mesh.positions(), fresh.positions());
+    assert_eq!(report.after, fresh_report.after);
+    assert_eq!(report.objective_after, fresh_report.objective_after);
+    // A diagram of another surface, or of other seeds, is refused, naming what differs.
+    let new_surface = Surface::from_mesh(&s_new).unwrap();
+    let foreign = Diagram::of_prepared(&new_surface, &prepared);
+    let refused =
+        VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&foreign), None);
+    assert!(
+        matches!(
+            refused,
+            Err(VolumeError::ForeignDiagram {
+                what: "vertex",
+                index: None,
+                ..
+            })
+        ),
+        "a diagram of S_new (other vertex count) taken for S_adv's: {:?}",
+        refused.err()
+    );
+    let mut nudged = s_adv.positions().to_vec();
+    nudged[3].x += 1e-9;
+    let nudged = TriMesh::new_unchecked(nudged, s_adv.triangles().to_vec());
+    let nudged_surface = Surface::from_mesh(&nudged).unwrap();
+    let foreign = Diagram::of_prepared(&nudged_surface, &prepared);
+    let refused =
+        VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&foreign), None);
+    assert!(
+        matches!(
+            refused,
+            Err(VolumeError::ForeignDiagram {
+                surface: SurfaceRole::Advected,
+                what: "vertex",
+                index: Some(3),
+            })
+        ),
+        "a diagram of a nudged S_adv: {:?}",
+        refused.err()
+    );
+    let mut others = points.clone();
+    others[7][0] += 1e-3;
+    let other_seeds = VoronoiSeeds::new(&others, &RvdConfig::default()).unwrap();
+    let adv_surface = Surface::from_mesh(&s_adv).unwrap();
+    let of_others = Diagram::of_prepared(&adv_surface, &other_seeds);
+    let refused =
+        VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&of_others), None);
+    assert!(
+        matches!(
+            refused,
+            Err(VolumeError::ForeignDiagram {
+                what: "seed",
+                index: Some(7),
+                ..
+            })
+        ),
+        "a diagram of other seeds"
+    );
     // Without caps it is the plain optimisation.
     let (mesh, _) = problem.optimise(None, &config).unwrap();
     let plain = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap().0;
