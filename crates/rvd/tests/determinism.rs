@@ -9,15 +9,20 @@ use meniscus_rvd::{
     VoronoiSeeds,
 };
 
+/// A pool of `threads` workers.
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+}
+
 fn run<const D: usize>(
     surface: &Surface<D>,
     seeds: &[Point<D>],
     threads: usize,
 ) -> (Vec<u64>, usize, usize) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
+    let pool = pool(threads);
     pool.install(|| {
         fingerprint(&RestrictedVoronoi::new(surface, seeds, &RvdConfig::default()).unwrap())
     })
@@ -81,10 +86,7 @@ fn blocks_come_back_in_piece_order() {
             piece.area().to_bits(),
         ])
     });
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let pool = pool(2);
     let by_block = pool.install(|| pieces_by_block(&rvd));
     assert!(sequential.len() > mesh.triangle_count());
     assert!(
@@ -194,10 +196,7 @@ fn check_replay<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point
     let stored = rvd.diagram();
     let owned = rvd.diagram().into_owned();
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = pool(threads);
         let (from_stored, from_owned) = pool.install(|| (blocks_of(&stored), blocks_of(&owned)));
         assert!(
             from_stored == computed,

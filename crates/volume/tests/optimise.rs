@@ -629,59 +629,46 @@ fn a_prepared_problem_serves_every_set_of_caps() {
     assert_eq!(report.after, fresh_report.after);
     assert_eq!(report.objective_after, fresh_report.objective_after);
     // A diagram of another surface, or of other seeds, is refused, naming what differs.
-    let new_surface = Surface::from_mesh(&s_new).unwrap();
-    let foreign = Diagram::of_prepared(&new_surface, &prepared);
-    let refused =
-        VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&foreign), None);
-    assert!(
-        matches!(
-            refused,
+    let refusal = |mesh: &TriMesh, seeds: &VoronoiSeeds<3>| {
+        let surface = Surface::from_mesh(mesh).unwrap();
+        let diagram = Diagram::of_prepared(&surface, seeds);
+        match VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&diagram), None) {
             Err(VolumeError::ForeignDiagram {
-                what: "vertex",
-                index: None,
-                ..
-            })
-        ),
-        "a diagram of S_new (other vertex count) taken for S_adv's: {:?}",
-        refused.err()
-    );
+                surface: SurfaceRole::Advected,
+                what,
+                index,
+            }) => Some((what, index)),
+            _ => None,
+        }
+    };
     let mut nudged = s_adv.positions().to_vec();
     nudged[3].x += 1e-9;
     let nudged = TriMesh::new_unchecked(nudged, s_adv.triangles().to_vec());
-    let nudged_surface = Surface::from_mesh(&nudged).unwrap();
-    let foreign = Diagram::of_prepared(&nudged_surface, &prepared);
-    let refused =
-        VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&foreign), None);
-    assert!(
-        matches!(
-            refused,
-            Err(VolumeError::ForeignDiagram {
-                surface: SurfaceRole::Advected,
-                what: "vertex",
-                index: Some(3),
-            })
-        ),
-        "a diagram of a nudged S_adv: {:?}",
-        refused.err()
-    );
     let mut others = points.clone();
     others[7][0] += 1e-3;
     let other_seeds = VoronoiSeeds::new(&others, &RvdConfig::default()).unwrap();
-    let adv_surface = Surface::from_mesh(&s_adv).unwrap();
-    let of_others = Diagram::of_prepared(&adv_surface, &other_seeds);
-    let refused =
-        VolumeProblem::with_prepared_seeds(&s_new, &s_adv, &prepared, Some(&of_others), None);
-    assert!(
-        matches!(
-            refused,
-            Err(VolumeError::ForeignDiagram {
-                what: "seed",
-                index: Some(7),
-                ..
-            })
+    for (name, mesh, seeds, expected) in [
+        (
+            "S_new (other vertex count)",
+            &s_new,
+            &prepared,
+            ("vertex", None),
         ),
-        "a diagram of other seeds"
-    );
+        (
+            "S_adv, vertex 3 nudged",
+            &nudged,
+            &prepared,
+            ("vertex", Some(3)),
+        ),
+        (
+            "S_adv, seed 7 moved",
+            &s_adv,
+            &other_seeds,
+            ("seed", Some(7)),
+        ),
+    ] {
+        assert_eq!(refusal(mesh, seeds), Some(expected), "{name}");
+    }
     // Without caps it is the plain optimisation.
     let (mesh, _) = problem.optimise(None, &config).unwrap();
     let plain = optimise_volume(&s_new, &s_adv, &seeds, &config).unwrap().0;
