@@ -158,12 +158,14 @@ fn mesh_edge(tri: [u32; 3], edge: u8) -> (u32, u32) {
 /// Seeds per parallel work item.
 const SEED_CHUNK: usize = 256;
 
-/// What one run of seeds contributes, in seed order.
+/// What one run of seeds contributes, in the run's order.
 struct Part<const D: usize> {
     components: Vec<CellComponent<D>>,
     /// Components per seed of the run.
     counts: Vec<u32>,
     edges: Vec<VoronoiEdge>,
+    /// Edges per seed of the run.
+    edge_counts: Vec<u32>,
     dual_triangles: Vec<DualTriangle<D>>,
 }
 
@@ -197,38 +199,60 @@ impl<const D: usize> Diagram<'_, D> {
     /// Computes the combinatorics (see the module documentation).
     pub fn combinatorics(&self) -> Combinatorics<D> {
         let n = self.seeds().len();
-        let parts: Vec<Part<D>> = (0..n.div_ceil(SEED_CHUNK))
-            .into_par_iter()
-            .map_init(Scratch::default, |scratch, c| {
+        // Seeds are worked on in the order their first piece comes in triangle order, so
+        // that the seeds of a run read pieces, vertices and corners near each other (in
+        // input order a seed's pieces lie anywhere in the arrays, and reading them is what
+        // costs); each seed's results depend on its pieces only and are gathered back in
+        // seed order.
+        let order = self.seeds_in_piece_order();
+        let parts: Vec<Part<D>> = order
+            .par_chunks(SEED_CHUNK)
+            .map_init(Scratch::default, |scratch, run| {
                 let mut part = Part {
                     components: Vec::new(),
-                    counts: Vec::new(),
+                    counts: Vec::with_capacity(run.len()),
                     edges: Vec::new(),
+                    edge_counts: Vec::with_capacity(run.len()),
                     dual_triangles: Vec::new(),
                 };
-                for seed in c * SEED_CHUNK..((c + 1) * SEED_CHUNK).min(n) {
-                    let before = part.components.len();
-                    self.seed_combinatorics(seed as u32, scratch, &mut part);
-                    part.counts.push((part.components.len() - before) as u32);
+                for &seed in run {
+                    let (components, edges) = (part.components.len(), part.edges.len());
+                    self.seed_combinatorics(seed, scratch, &mut part);
+                    part.counts
+                        .push((part.components.len() - components) as u32);
+                    part.edge_counts.push((part.edges.len() - edges) as u32);
                 }
                 part
             })
             .collect();
-        let mut components = Vec::new();
+        // Where each seed's components and edges are: (part, place in its run, first
+        // component, first edge).
+        let mut found = vec![(0u32, 0u32, 0u32, 0u32); n];
+        for (p, (part, run)) in parts.iter().zip(order.chunks(SEED_CHUNK)).enumerate() {
+            let (mut c, mut e) = (0u32, 0u32);
+            for (k, &seed) in run.iter().enumerate() {
+                found[seed as usize] = (p as u32, k as u32, c, e);
+                c += part.counts[k];
+                e += part.edge_counts[k];
+            }
+        }
+        let total_components = parts.iter().map(|p| p.components.len()).sum();
+        let total_edges = parts.iter().map(|p| p.edges.len()).sum();
+        let mut components = Vec::with_capacity(total_components);
         let mut component_offsets = Vec::with_capacity(n + 1);
         component_offsets.push(0u32);
-        let mut edges = Vec::new();
-        let mut dual_triangles = Vec::new();
-        for part in parts {
-            components.extend(part.components);
-            for c in part.counts {
-                let last = *component_offsets.last().expect("starts with 0");
-                component_offsets.push(last + c);
-            }
-            edges.extend(part.edges);
-            dual_triangles.extend(part.dual_triangles);
+        let mut edges = Vec::with_capacity(total_edges);
+        for &(p, k, c, e) in &found {
+            let part = &parts[p as usize];
+            let (k, c, e) = (k as usize, c as usize, e as usize);
+            components.extend_from_slice(&part.components[c..c + part.counts[k] as usize]);
+            component_offsets.push(components.len() as u32);
+            edges.extend_from_slice(&part.edges[e..e + part.edge_counts[k] as usize]);
         }
-        // In surface triangle order; within a triangle by seeds (unique per triangle).
+        let mut dual_triangles: Vec<DualTriangle<D>> =
+            parts.into_iter().flat_map(|p| p.dual_triangles).collect();
+        // In surface triangle order; within a triangle by seeds (unique per triangle, so the
+        // order does not depend on the order the seeds were worked on).
         dual_triangles.sort_unstable_by_key(|t| (t.triangle, t.seeds));
         Combinatorics {
             components,
@@ -236,6 +260,23 @@ impl<const D: usize> Diagram<'_, D> {
             edges,
             dual_triangles,
         }
+    }
+
+    /// Every seed once: those with pieces in the order their first piece comes (triangle
+    /// order), then the others in input order.
+    fn seeds_in_piece_order(&self) -> Vec<u32> {
+        let n = self.seeds().len();
+        let mut seen = vec![false; n];
+        let mut order = Vec::with_capacity(n);
+        for piece in &self.pieces {
+            let s = piece.seed as usize;
+            if !seen[s] {
+                seen[s] = true;
+                order.push(piece.seed);
+            }
+        }
+        order.extend((0..n as u32).filter(|&s| !seen[s as usize]));
+        order
     }
 
     /// The components, the arcs towards larger seeds and the dual triangles of one seed.
