@@ -483,13 +483,15 @@ fn surface_cells(
         surface: role,
         source,
     };
-    let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
     match pieces {
         PiecesFrom::Stored(prepared, diagram) => {
-            check_stored(diagram, &surface, prepared, role)?;
+            // Checked against the mesh itself: the same bits as the diagram's surface make
+            // the same surface, validated when the diagram was computed.
+            check_stored(diagram, mesh, prepared, role)?;
             Ok(gather(diagram, seeds, origin, jacobian, sources))
         }
         PiecesFrom::Kernel(prepared) => {
+            let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
             let rvd = RestrictedVoronoi::with_seeds(&surface, prepared);
             Ok(gather(&rvd, seeds, origin, jacobian, sources))
         }
@@ -505,38 +507,29 @@ enum PiecesFrom<'p> {
     Stored(&'p VoronoiSeeds<3>, &'p Diagram<'p, 3>),
 }
 
-/// `Ok` when `diagram` is that of `prepared`'s points on `surface` (the same bits), else
+/// `Ok` when `diagram` is that of `prepared`'s points on `mesh` (the same bits), else
 /// [`VolumeError::ForeignDiagram`] naming the first difference.
 fn check_stored(
     diagram: &Diagram<'_, 3>,
-    surface: &Surface<3>,
+    mesh: &TriMesh,
     prepared: &VoronoiSeeds<3>,
     role: SurfaceRole,
 ) -> Result<(), VolumeError> {
-    let bits = |p: &[f64; 3]| p.map(f64::to_bits);
-    let first_difference = |what: &'static str, a: &[[f64; 3]], b: &[[f64; 3]]| {
-        if a.len() != b.len() {
-            return Some((what, None));
-        }
-        a.iter()
-            .zip(b)
-            .position(|(x, y)| bits(x) != bits(y))
-            .map(|k| (what, Some(k)))
-    };
+    let bits = |p: [f64; 3]| p.map(f64::to_bits);
     let theirs = diagram.surface();
-    let difference = first_difference("seed", diagram.seeds(), prepared.points())
-        .or_else(|| first_difference("vertex", theirs.points(), surface.points()))
-        .or_else(|| {
-            let (a, b) = (theirs.triangles(), surface.triangles());
-            if a.len() != b.len() {
-                Some(("triangle", None))
-            } else {
-                a.iter()
-                    .zip(b)
-                    .position(|(x, y)| x != y)
-                    .map(|k| ("triangle", Some(k)))
-            }
-        });
+    let difference = first_mismatch("seed", diagram.seeds(), prepared.points(), |a, b| {
+        bits(*a) == bits(*b)
+    })
+    .or_else(|| {
+        first_mismatch("vertex", theirs.points(), mesh.positions(), |a, b| {
+            bits(*a) == bits(b.to_array())
+        })
+    })
+    .or_else(|| {
+        first_mismatch("triangle", theirs.triangles(), mesh.triangles(), |a, b| {
+            a == b
+        })
+    });
     match difference {
         None => Ok(()),
         Some((what, index)) => Err(VolumeError::ForeignDiagram {
@@ -545,4 +538,21 @@ fn check_stored(
             index,
         }),
     }
+}
+
+/// `(what, None)` when `a` and `b` differ in length, `(what, Some(k))` for the first `k`
+/// where they differ, `None` when they agree.
+fn first_mismatch<A, B>(
+    what: &'static str,
+    a: &[A],
+    b: &[B],
+    same: impl Fn(&A, &B) -> bool,
+) -> Option<(&'static str, Option<usize>)> {
+    if a.len() != b.len() {
+        return Some((what, None));
+    }
+    a.iter()
+        .zip(b)
+        .position(|(x, y)| !same(x, y))
+        .map(|k| (what, Some(k)))
 }
