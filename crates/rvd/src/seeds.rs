@@ -477,6 +477,14 @@ impl<const D: usize> SeedIndex<D> {
             scratch
                 .points
                 .extend(scratch.candidates.iter().map(|&j| self.points[j as usize]));
+            scratch.keys.clear();
+            scratch.keys.extend(
+                scratch
+                    .candidates
+                    .iter()
+                    .map(|&j| neighbour_key(0.0, self.original[j as usize], j)),
+            );
+            let m = scratch.candidates.len();
             let mut widest = 0.0f64;
             // Each member first keeps the candidates within a tighter radius, its
             // predecessor's last selected distance with a margin (neighbours in the bucket have
@@ -487,21 +495,27 @@ impl<const D: usize> SeedIndex<D> {
             for slot in b0..b1 {
                 let i = members[slot];
                 let p = &self.points[i as usize];
-                let near = &mut scratch.near;
+                let buffer = &mut scratch.near;
+                if buffer.len() < m {
+                    buffer.resize(m, 0);
+                }
                 let mut within2 = tight2.min(r2);
+                let mut count;
                 loop {
-                    near.clear();
-                    for (q, &j) in scratch.points.iter().zip(&scratch.candidates) {
+                    // Every candidate is written and those in range kept by advancing the
+                    // count: whether one is in range is as good as random.
+                    count = 0;
+                    for (q, &key) in scratch.points.iter().zip(&scratch.keys) {
                         let d = squared_distance(p, q);
-                        if d <= within2 && j != i {
-                            near.push(neighbour_key(d, self.original[j as usize], j));
-                        }
+                        buffer[count] = key | (d.to_bits() as u128) << 64;
+                        count += usize::from(d <= within2 && key_seed(key) != i);
                     }
-                    if within2 >= r2 || near.len() > want {
+                    if within2 >= r2 || count > want {
                         break;
                     }
                     within2 = r2;
                 }
+                let near = &mut buffer[..count];
                 // The selected neighbours, nearest first, and the radius they cover.
                 let (kept, covered): (&[NeighbourKey], f64) = if near.len() >= k {
                     let take = want.min(near.len());
@@ -525,14 +539,14 @@ impl<const D: usize> SeedIndex<D> {
                         bound = f64::INFINITY;
                         self.knn(p, Some(i), want, bound, &mut scratch.query);
                     }
-                    near.clear();
-                    near.extend(
-                        scratch
-                            .query
-                            .best
-                            .iter()
-                            .map(|&(d, o, j)| neighbour_key(d, o, j)),
-                    );
+                    let found = scratch.query.best.len();
+                    if buffer.len() < found {
+                        buffer.resize(found, 0);
+                    }
+                    let near = &mut buffer[..found];
+                    for (dst, &(d, o, j)) in near.iter_mut().zip(&scratch.query.best) {
+                        *dst = neighbour_key(d, o, j);
+                    }
                     let covered = if near.len() == want {
                         key_distance(near[want - 1]).sqrt()
                     } else {
@@ -897,7 +911,11 @@ struct ListScratch<const D: usize> {
     candidates: Vec<u32>,
     /// The candidates' coordinates, contiguous (parallel to `candidates`).
     points: Vec<Point<D>>,
-    /// The candidates in range, as [`NeighbourKey`]s.
+    /// The candidates as [`NeighbourKey`]s without their distance (parallel to
+    /// `candidates`).
+    keys: Vec<NeighbourKey>,
+    /// The candidates in range, as [`NeighbourKey`]s, in a prefix (never shorter than
+    /// `candidates`).
     near: Vec<NeighbourKey>,
 }
 
