@@ -4,7 +4,8 @@
 //!   scenario, writing glTF frames and sequence, `metrics.csv`, volume plots and
 //!   `summary.json`, and a checkpoint with every frame to resume from.
 //! - `check-gltf DIR`: runs the Khronos glTF-Validator on every `.glb` under DIR.
-//! - `validate [--quick]`: the validation suite against its thresholds, with its report.
+//! - `validate [--quick] [--resume]`: the validation suite against its thresholds, with its
+//!   report; resumable case by case from checkpoints.
 //! - `remesh IN OUT --vertices N`: remeshes a surface file and prints its quality.
 //! - `remesh-table [--quick] [--out DIR] [--only SHAPE[:COUNT],...]`: the remeshing quality
 //!   table of issue 4.
@@ -39,12 +40,14 @@ commands:
       volume.svg, volume.png, summary.json, and with every frame metrics.csv and
       checkpoint.ron. --resume goes on from DIR's checkpoint (same scenario settings; a
       larger --steps extends a finished run) and writes what an uninterrupted run writes
-  validate [--quick] [--out DIR] [--only NAME,...]
+  validate [--quick] [--out DIR] [--only NAME,...] [--resume] [--pause-after N]
       run the validation suite (Enright isotropic with and without volume optimisation,
       Enright anisotropic, both curl-noise flows, rigid rotation) against thresholds, checking
       every frame for manifoldness and self-intersections; writes DIR (default
-      out/validate/): report.md, a folder of metrics and plots per case, the Enright render
-      strip. --quick runs coarse, short versions (CI) judged on the invariants only
+      out/validate/): report.md, a folder of metrics, plots and checkpoint.ron per case, the
+      Enright render strip. --quick runs coarse, short versions (CI) judged on the invariants
+      only. --resume goes on from each case's checkpoint (a finished case is reported from it);
+      --pause-after N stops each case after N more steps, to go on later with --resume
   check-gltf DIR
       validate every .glb under DIR with the Khronos glTF-Validator (installed on first use
       into tools/gltf-validator/node_modules); fails on any error or warning
@@ -177,7 +180,9 @@ fn main() -> ExitCode {
         "remesh-table" => {
             Args::parse(rest, &["quick"]).and_then(|args| remesh_table::command(&args))
         }
-        "validate" => Args::parse(rest, &["quick"]).and_then(|args| validate::command(&args)),
+        "validate" => {
+            Args::parse(rest, &["quick", "resume"]).and_then(|args| validate::command(&args))
+        }
         "generate" => Args::parse(rest, &[]).and_then(|args| {
             args.only(&[])?;
             let [Some(spec), Some(out)] = [0, 1].map(|k| args.positional.get(k)) else {

@@ -393,7 +393,7 @@ pub struct RunCheckpoint {
 }
 
 impl RunCheckpoint {
-    fn of(
+    pub(crate) fn of(
         scenario: &Scenario,
         tracker: &FrontTracker,
         rows: &[MetricsRow],
@@ -410,7 +410,7 @@ impl RunCheckpoint {
         }
     }
 
-    fn write(&self, file: &Path) -> Result<(), String> {
+    pub(crate) fn write(&self, file: &Path) -> Result<(), String> {
         let text = ron::ser::to_string(self).map_err(|e| format!("{}: {e}", file.display()))?;
         meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
     }
@@ -418,25 +418,64 @@ impl RunCheckpoint {
     /// Reads `file` and checks it against `scenario` (the one about to run): the same
     /// settings, fewer steps taken than it asks for, and a consistent state.
     fn read(file: &Path, scenario: &Scenario) -> Result<Resume, String> {
-        let at = |e: &dyn fmt::Display| format!("{}: {e}", file.display());
         let text = std::fs::read_to_string(file).map_err(|e| {
-            at(&format_args!(
-                "cannot read the checkpoint to resume from ({e})"
-            ))
+            format!(
+                "{}: cannot read the checkpoint to resume from ({e})",
+                file.display()
+            )
         })?;
-        let checkpoint: RunCheckpoint = ron::from_str(&text).map_err(|e| at(&e))?;
+        let checkpoint: RunCheckpoint =
+            ron::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+        checkpoint.resume(file, scenario)
+    }
+
+    /// Checks that the run it was written by had `scenario`'s settings, `steps` aside (read
+    /// from `file`, which the error names).
+    pub(crate) fn check_settings(&self, file: &Path, scenario: &Scenario) -> Result<(), String> {
+        let at = |e: &dyn fmt::Display| format!("{}: {e}", file.display());
         let settings = |s: &Scenario| {
             let mut s = s.clone();
             s.steps = 0;
             ron::ser::to_string(&s).map_err(|e| at(&e))
         };
-        if settings(&checkpoint.scenario)? != settings(scenario)? {
+        if settings(&self.scenario)? != settings(scenario)? {
             return Err(at(&format_args!(
                 "written by a run of other settings than scenario {:?}'s now; run without \
                  --resume, or into another --out",
                 scenario.name
             )));
         }
+        Ok(())
+    }
+
+    /// Steps taken by the run it was written by.
+    pub(crate) fn steps_taken(&self) -> u64 {
+        self.tracker.steps_taken
+    }
+
+    /// The rows so far, the initial state's first.
+    pub(crate) fn rows(&self) -> &[MetricsRow] {
+        &self.rows
+    }
+
+    /// The surface it holds (read from `file`, which errors name).
+    pub(crate) fn surface(&self, file: &Path) -> Result<TriMesh, String> {
+        let positions = self
+            .positions
+            .iter()
+            .map(|&p| DVec3::from_array(p))
+            .collect();
+        TriMesh::try_new(positions, self.triangles.clone())
+            .map_err(|e| format!("{}: surface: {e}", file.display()))
+    }
+
+    /// The run to go on with, after checking this checkpoint (read from `file`, which errors
+    /// name) against `scenario`: the same settings, fewer steps taken than it asks for, and a
+    /// consistent state.
+    pub(crate) fn resume(self, file: &Path, scenario: &Scenario) -> Result<Resume, String> {
+        let at = |e: &dyn fmt::Display| format!("{}: {e}", file.display());
+        let checkpoint = self;
+        checkpoint.check_settings(file, scenario)?;
         let taken = checkpoint.tracker.steps_taken;
         if taken >= scenario.steps {
             return Err(at(&format_args!(
@@ -455,13 +494,7 @@ impl RunCheckpoint {
                 checkpoint.rows.len()
             )));
         }
-        let positions = checkpoint
-            .positions
-            .iter()
-            .map(|&p| DVec3::from_array(p))
-            .collect();
-        let surface = TriMesh::try_new(positions, checkpoint.triangles)
-            .map_err(|e| at(&format_args!("surface: {e}")))?;
+        let surface = checkpoint.surface(file)?;
         let tracker = FrontTracker::resume(surface, scenario.tracker.clone(), checkpoint.tracker)
             .map_err(|e| at(&e))?;
         Ok(Resume {
@@ -477,6 +510,18 @@ pub struct Resume {
     tracker: FrontTracker,
     rows: Vec<MetricsRow>,
     step_seconds: f64,
+}
+
+impl Resume {
+    /// The rows so far, the initial state's first.
+    pub(crate) fn rows(&self) -> &[MetricsRow] {
+        &self.rows
+    }
+
+    /// Steps taken so far.
+    pub(crate) fn steps_taken(&self) -> u64 {
+        self.rows.len() as u64 - 1
+    }
 }
 
 /// The outcome of [`simulate`].

@@ -9,6 +9,15 @@
 //!
 //! `--quick` runs coarse, short versions (for CI): only the invariants and completion are
 //! judged then, since the accuracy thresholds are stated for the full resolution.
+//!
+//! Each case writes `checkpoint.ron` into its directory at every frame of its scenario's
+//! cadence and when it stops: the run's checkpoint (as `cargo xtask run` writes it) with what
+//! the checks gathered so far (frame failures, the render strip's frames, wall time), floats
+//! in RON's round-trip form, atomically. `--resume` goes on from each case's checkpoint where
+//! there is one (a finished case is reported from it without stepping), so an interrupted
+//! run loses at most a frame's steps and its report is the one an uninterrupted run writes,
+//! wall times aside. `--pause-after N` stops each case after N more steps; the report then
+//! shows it paused, and `--resume` goes on (to split the full suite, hours long, into parts).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -25,7 +34,11 @@ use meniscus_topology::self_intersections;
 
 use crate::plot::{Panel, Series, write_figure};
 use crate::render::{Camera, Fit, RenderStyle, View, render_strip};
-use crate::run::{MetricsRow, Progress, simulate, volume_panels, write_metrics};
+use serde::{Deserialize, Serialize};
+
+use crate::run::{
+    MetricsRow, Progress, Resume, RunCheckpoint, simulate, volume_panels, write_metrics,
+};
 use crate::scenario::{Scenario, SurfaceSpec};
 use crate::{Args, workspace_root};
 
@@ -138,6 +151,79 @@ struct Check {
     passed: bool,
 }
 
+/// How the cases run.
+#[derive(Clone, Copy)]
+struct CaseOptions {
+    /// The coarse, short versions.
+    quick: bool,
+    /// Go on from each case's checkpoint where there is one.
+    resume: bool,
+    /// Take at most this many steps per case, then stop (paused).
+    pause_after: Option<u64>,
+}
+
+/// The checkpoint of a case, in its directory.
+const CASE_CHECKPOINT_FILE: &str = "checkpoint.ron";
+
+/// Steps between checkpoints of a scenario without frames.
+const CHECKPOINT_EVERY_WITHOUT_FRAMES: u64 = 10;
+
+/// `checkpoint.ron` of a case: the run's checkpoint and what its checks gathered so far.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CaseCheckpoint {
+    run: RunCheckpoint,
+    /// The frame failures so far.
+    invariant_failures: Vec<String>,
+    /// The render strip's frames so far.
+    strip: Vec<StripFrame>,
+    /// Wall time of the case so far, checks included, in seconds.
+    wall_seconds: f64,
+}
+
+/// One frame of the render strip, as a checkpoint keeps it.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StripFrame {
+    label: String,
+    positions: Vec<[f64; 3]>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl StripFrame {
+    fn of((label, mesh): &(String, TriMesh)) -> Self {
+        Self {
+            label: label.clone(),
+            positions: mesh.positions().iter().map(|p| p.to_array()).collect(),
+            triangles: mesh.triangles().to_vec(),
+        }
+    }
+
+    fn mesh(&self, file: &Path) -> Result<(String, TriMesh), String> {
+        let positions = self.positions.iter().map(|&p| DVec3::from_array(p));
+        TriMesh::try_new(positions.collect(), self.triangles.clone())
+            .map(|mesh| (self.label.clone(), mesh))
+            .map_err(|e| format!("{}: strip frame {:?}: {e}", file.display(), self.label))
+    }
+}
+
+impl CaseCheckpoint {
+    fn read(file: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(file).map_err(|e| {
+            format!(
+                "{}: cannot read the case's checkpoint ({e})",
+                file.display()
+            )
+        })?;
+        ron::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))
+    }
+
+    fn write(&self, file: &Path) -> Result<(), String> {
+        let text = ron::ser::to_string(self).map_err(|e| format!("{}: {e}", file.display()))?;
+        meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
+    }
+}
+
 /// The figures of one case.
 struct Outcome {
     name: &'static str,
@@ -148,12 +234,19 @@ struct Outcome {
     invariant_failures: Vec<String>,
     strip: Vec<(String, TriMesh)>,
     wall_seconds: f64,
+    /// Stopped by `--pause-after` before its last step.
+    paused: bool,
 }
 
 /// Entry point of `cargo xtask validate`.
 pub fn command(args: &Args) -> Result<(), String> {
-    args.only(&["quick", "out", "only"])?;
-    let quick = args.flag("quick");
+    args.only(&["quick", "out", "only", "resume", "pause-after"])?;
+    let options = CaseOptions {
+        quick: args.flag("quick"),
+        resume: args.flag("resume"),
+        pause_after: args.parsed::<u64>("pause-after")?,
+    };
+    let quick = options.quick;
     let out = args
         .value("out")
         .map(PathBuf::from)
@@ -170,7 +263,7 @@ pub fn command(args: &Args) -> Result<(), String> {
             case.name,
             if quick { "quick" } else { "full" }
         );
-        let outcome = run_case(case, quick, &out)?;
+        let outcome = run_case(case, options, &out)?;
         for check in &outcome.checks {
             println!(
                 "  [{}] {}",
@@ -180,7 +273,12 @@ pub fn command(args: &Args) -> Result<(), String> {
         }
         outcomes.push(outcome);
     }
-    if !quick {
+    let paused: Vec<&str> = outcomes
+        .iter()
+        .filter(|o| o.paused)
+        .map(|o| o.name)
+        .collect();
+    if !quick && paused.is_empty() {
         if let Some((case, check)) = anisotropic_vertex_check(&outcomes) {
             println!(
                 "  [{}] {} ({})",
@@ -197,6 +295,22 @@ pub fn command(args: &Args) -> Result<(), String> {
         .map(|o| o.checks.iter().filter(|c| !c.passed).count())
         .sum();
     println!("wrote {}", report.display());
+    if !paused.is_empty() {
+        // Each paused case fails its completion check, and only that one by being paused.
+        let others = failed - paused.len();
+        return Err(format!(
+            "paused: {}; go on with --resume{}",
+            paused.join(", "),
+            if others > 0 {
+                format!(
+                    " ({others} other check(s) failed so far; see {})",
+                    report.display()
+                )
+            } else {
+                String::new()
+            }
+        ));
+    }
     if failed > 0 {
         return Err(format!(
             "{failed} check(s) failed; see {}",
@@ -207,7 +321,7 @@ pub fn command(args: &Args) -> Result<(), String> {
     Ok(())
 }
 
-fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
+fn run_case(case: &Case, options: CaseOptions, out: &Path) -> Result<Outcome, String> {
     let path = workspace_root()
         .join("fixtures/scenarios")
         .join(format!("{}.ron", case.scenario));
@@ -215,92 +329,170 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
     scenario.name = case.name.to_string();
     scenario.reference = case.reference.map(str::to_string);
     apply_variant(&mut scenario, case.variant)?;
-    if quick {
+    if options.quick {
         make_quick(&mut scenario);
     }
+    run_scenario_case(case, scenario, &path, options, out)
+}
+
+/// Runs `case` with its `scenario` (read from `path`, prepared), into `out/<case name>`.
+fn run_scenario_case(
+    case: &Case,
+    scenario: Scenario,
+    path: &Path,
+    options: CaseOptions,
+    out: &Path,
+) -> Result<Outcome, String> {
+    let quick = options.quick;
     let strip_times: Vec<f64> = STRIP_STEPS.iter().map(|&s| s as f64 * 0.01).collect();
     let want_strip = case.scenario == "enright" && case.variant != Variant::NoVolumeOptimisation;
+    let case_dir = out.join(case.name);
+    std::fs::create_dir_all(&case_dir).map_err(|e| format!("{}: {e}", case_dir.display()))?;
+    let checkpoint_file = case_dir.join(CASE_CHECKPOINT_FILE);
 
     let started = Instant::now();
     let mut invariant_failures = Vec::new();
     let mut strip = Vec::new();
-    let mut final_mesh = None;
-    // Kept apart from the simulation's own rows so that a run that fails still reports the
-    // steps it took.
-    let mut rows_so_far = Vec::new();
-    let simulation = simulate(&scenario, &path, Progress::Lines, None, |state| {
-        let (mesh, row, last) = (state.surface(), state.row(), state.last);
-        rows_so_far.push(row.clone());
-        if last {
-            final_mesh = Some(mesh.clone());
+    let mut wall_before = 0.0;
+    let mut start = None;
+    let mut finished = None;
+    if options.resume && checkpoint_file.exists() {
+        let checkpoint = CaseCheckpoint::read(&checkpoint_file)?;
+        invariant_failures = checkpoint.invariant_failures;
+        strip = checkpoint
+            .strip
+            .iter()
+            .map(|frame| frame.mesh(&checkpoint_file))
+            .collect::<Result<_, _>>()?;
+        wall_before = checkpoint.wall_seconds;
+        if checkpoint.run.steps_taken() == scenario.steps {
+            // Finished: reported from the checkpoint.
+            checkpoint.run.check_settings(&checkpoint_file, &scenario)?;
+            let surface = checkpoint.run.surface(&checkpoint_file)?;
+            finished = Some((checkpoint.run.rows().to_vec(), surface));
+        } else {
+            start = Some(checkpoint.run.resume(&checkpoint_file, &scenario)?);
         }
-        if let Err(e) = mesh.validate(Openness::Closed) {
-            invariant_failures.push(format!("step {}: {e}", row.step));
-        }
-        let intersections = self_intersections(mesh);
-        if !intersections.is_clean() {
-            invariant_failures.push(format!(
-                "step {}: {} intersecting triangle pair(s), {} degenerate triangle(s)",
-                row.step,
-                intersections.pairs.len(),
-                intersections.degenerate.len()
-            ));
-        }
-        if want_strip
-            && strip_times
-                .iter()
-                .any(|&t| (t - row.time).abs() < 0.5 * scenario.dt)
-        {
-            strip.push((
-                format!("step {}, t = {:.2}", row.step, row.time),
-                mesh.clone(),
-            ));
-        }
-        Ok(())
-    });
-    let wall_seconds = started.elapsed().as_secs_f64();
-    let case_dir = out.join(case.name);
-    std::fs::create_dir_all(&case_dir).map_err(|e| format!("{}: {e}", case_dir.display()))?;
-    let simulation = match simulation {
-        Ok(s) => s,
-        Err(e) => {
-            write_metrics(&case_dir, &rows_so_far)?;
-            write_case_plots(&case_dir, &scenario, &rows_so_far)?;
-            let steps_taken = rows_so_far.len().saturating_sub(1);
-            return Ok(Outcome {
-                name: case.name,
-                scenario,
-                rows: rows_so_far,
-                checks: vec![
-                    Check {
-                        what: format!("the run completes ({e})"),
-                        passed: false,
-                    },
-                    Check {
-                        what: format!(
-                            "every frame of the {} steps taken closed, oriented, manifold and \
-                             free of self-intersections ({} failure(s))",
-                            steps_taken,
-                            invariant_failures.len()
+    }
+    let (rows, initial, final_mesh, error) = match finished {
+        Some((rows, surface)) => (rows, None, Some(surface), None),
+        None => {
+            // This session's part of the run: to the end, or `pause_after` more steps.
+            let mut session = scenario.clone();
+            if let Some(more) = options.pause_after {
+                let taken = start.as_ref().map_or(0, Resume::steps_taken);
+                session.steps = scenario.steps.min(taken + more.max(1));
+            }
+            let every = match scenario.output.frame_every {
+                0 => CHECKPOINT_EVERY_WITHOUT_FRAMES,
+                n => n,
+            };
+            let mut final_mesh = None;
+            // Kept apart from the simulation's own rows so that a run that fails still
+            // reports the steps it took.
+            let mut rows_so_far: Vec<MetricsRow> =
+                start.as_ref().map_or_else(Vec::new, |s| s.rows().to_vec());
+            let simulation = simulate(&session, path, Progress::Lines, start, |state| {
+                let (mesh, row) = (state.surface(), state.row());
+                rows_so_far.push(row.clone());
+                if row.step == scenario.steps {
+                    final_mesh = Some(mesh.clone());
+                }
+                if let Err(e) = mesh.validate(Openness::Closed) {
+                    invariant_failures.push(format!("step {}: {e}", row.step));
+                }
+                let intersections = self_intersections(mesh);
+                if !intersections.is_clean() {
+                    invariant_failures.push(format!(
+                        "step {}: {} intersecting triangle pair(s), {} degenerate triangle(s)",
+                        row.step,
+                        intersections.pairs.len(),
+                        intersections.degenerate.len()
+                    ));
+                }
+                if want_strip
+                    && strip_times
+                        .iter()
+                        .any(|&t| (t - row.time).abs() < 0.5 * scenario.dt)
+                {
+                    strip.push((
+                        format!("step {}, t = {:.2}", row.step, row.time),
+                        mesh.clone(),
+                    ));
+                }
+                if row.step % every == 0 || state.last {
+                    write_metrics(&case_dir, state.rows)?;
+                    CaseCheckpoint {
+                        run: RunCheckpoint::of(
+                            &scenario,
+                            state.tracker,
+                            state.rows,
+                            state.step_seconds,
                         ),
-                        passed: invariant_failures.is_empty(),
-                    },
-                ],
-                shape_error: None,
-                invariant_failures,
-                strip,
-                wall_seconds,
+                        invariant_failures: invariant_failures.clone(),
+                        strip: strip.iter().map(StripFrame::of).collect(),
+                        wall_seconds: wall_before + started.elapsed().as_secs_f64(),
+                    }
+                    .write(&checkpoint_file)?;
+                }
+                Ok(())
             });
+            match simulation {
+                Ok(s) => (s.rows, Some(s.initial_surface), final_mesh, None),
+                Err(e) => (rows_so_far, None, final_mesh, Some(e)),
+            }
         }
     };
-    write_metrics(&case_dir, &simulation.rows)?;
-    write_case_plots(&case_dir, &scenario, &simulation.rows)?;
+    let wall_seconds = wall_before + started.elapsed().as_secs_f64();
+    write_metrics(&case_dir, &rows)?;
+    write_case_plots(&case_dir, &scenario, &rows)?;
+    let steps_taken = rows.len().saturating_sub(1) as u64;
+    let paused = error.is_none() && steps_taken < scenario.steps;
+    let strip = if want_strip { strip } else { Vec::new() };
+    if error.is_some() || paused {
+        let completes = match &error {
+            Some(e) => format!("the run completes ({e})"),
+            None => format!(
+                "the run completes (paused at step {steps_taken} of {}; go on with --resume)",
+                scenario.steps
+            ),
+        };
+        return Ok(Outcome {
+            name: case.name,
+            scenario,
+            rows,
+            checks: vec![
+                Check {
+                    what: completes,
+                    passed: false,
+                },
+                Check {
+                    what: format!(
+                        "every frame of the {} steps taken closed, oriented, manifold and \
+                         free of self-intersections ({} failure(s))",
+                        steps_taken,
+                        invariant_failures.len()
+                    ),
+                    passed: invariant_failures.is_empty(),
+                },
+            ],
+            shape_error: None,
+            invariant_failures,
+            strip,
+            wall_seconds,
+            paused,
+        });
+    }
 
     // The flows return every point at the end of the full run only.
     let shape_error = if quick {
         None
     } else {
-        shape_error(&scenario, &simulation.initial_surface, final_mesh.as_ref())
+        let initial = match initial {
+            Some(surface) => surface,
+            None => scenario.initial_surface(path).map_err(|e| e.to_string())?,
+        };
+        shape_error(&scenario, &initial, final_mesh.as_ref())
     };
     let mut checks = vec![
         Check {
@@ -316,8 +508,8 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
         },
     ];
     if case.judged == Judged::EnrightAccuracy && !quick {
-        let half = change_near(&simulation.rows, 1.5).abs();
-        let end = change_near(&simulation.rows, 3.0).abs();
+        let half = change_near(&rows, 1.5).abs();
+        let end = change_near(&rows, 3.0).abs();
         checks.push(Check {
             what: format!(
                 "|dV|/V0 at t = 1.5 is {half:.4} % (below {ENRIGHT_MAX_VOLUME_CHANGE_PCT} %)"
@@ -340,8 +532,8 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
                 passed: e < ENRIGHT_MAX_SHAPE_ERROR,
             });
         }
-        let min_angle = fold(&simulation.rows, |r| r.quality.min_angle_deg, f64::min);
-        let min_mean_rr = fold(&simulation.rows, |r| r.quality.mean_radius_ratio, f64::min);
+        let min_angle = fold(&rows, |r| r.quality.min_angle_deg, f64::min);
+        let min_mean_rr = fold(&rows, |r| r.quality.mean_radius_ratio, f64::min);
         checks.push(Check {
             what: format!(
                 "minimum angle over all steps {min_angle:.2} deg (at least {MIN_ANGLE_DEG})"
@@ -353,16 +545,16 @@ fn run_case(case: &Case, quick: bool, out: &Path) -> Result<Outcome, String> {
             passed: min_mean_rr >= MIN_MEAN_RADIUS_RATIO,
         });
     }
-    let strip = if want_strip { strip } else { Vec::new() };
     Ok(Outcome {
         name: case.name,
         scenario,
-        rows: simulation.rows,
+        rows,
         checks,
         shape_error,
         invariant_failures,
         strip,
         wall_seconds,
+        paused: false,
     })
 }
 
@@ -633,6 +825,108 @@ fn write_report(out: &Path, outcomes: &[Outcome], quick: bool) -> Result<PathBuf
 mod tests {
     use super::*;
     use crate::scenario::Scenario;
+    use meniscus_pipeline::PhaseTimings;
+
+    /// A coarse Enright case of 8 steps whose states at t = 0, 0.5, 0.75 and 1 are frames of
+    /// the render strip.
+    const SCENARIO: &str = "(
+        name: \"enright\",
+        description: \"coarse Enright steps\",
+        surface: Sphere(center: (0.35, 0.35, 0.35), radius: 0.15, mean_edge: 0.04),
+        field: Enright((period: 3.0, modulation: ElTopoSine)),
+        dt: 0.125,
+        steps: 8,
+        tracker: (integrator: Rk4),
+        output: (frame_every: 2),
+    )";
+
+    fn run(out: &Path, resume: bool, pause_after: Option<u64>) -> Result<Outcome, String> {
+        let path = Path::new("validate-resume-check.ron");
+        let scenario = Scenario::parse(SCENARIO, path).unwrap();
+        let options = CaseOptions {
+            quick: false,
+            resume,
+            pause_after,
+        };
+        run_scenario_case(&CASES[0], scenario, path, options, out)
+    }
+
+    /// What an outcome reports, wall times aside.
+    fn untimed(outcome: &Outcome) -> String {
+        let rows: Vec<MetricsRow> = outcome
+            .rows
+            .iter()
+            .map(|r| MetricsRow {
+                step_seconds: 0.0,
+                timings: PhaseTimings::default(),
+                ..r.clone()
+            })
+            .collect();
+        let checks: Vec<(&str, bool)> = outcome
+            .checks
+            .iter()
+            .map(|c| (c.what.as_str(), c.passed))
+            .collect();
+        format!(
+            "{}\n{checks:?}\n{:?}\n{:?}\n{:?}\n{:?}",
+            ron::ser::to_string(&rows).unwrap(),
+            outcome.invariant_failures,
+            outcome.shape_error,
+            outcome.strip,
+            outcome.paused
+        )
+    }
+
+    #[test]
+    fn a_paused_and_resumed_case_reports_what_an_uninterrupted_one_reports() {
+        let (straight, parted) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let whole = run(straight.path(), false, None).unwrap();
+        assert!(!whole.paused);
+        assert_eq!(whole.rows.len(), 9);
+        assert_eq!(whole.strip.len(), 4, "frames at t = 0, 0.5, 0.75 and 1");
+        // Paused after 3 steps (off the checkpoint cadence), then after 3 more, then to the
+        // end: each part goes on from the checkpoint the last one left.
+        let first = run(parted.path(), false, Some(3)).unwrap();
+        assert!(first.paused && first.rows.len() == 4);
+        assert!(!first.checks[0].passed && first.checks[0].what.contains("paused at step 3"));
+        assert!(run(parted.path(), true, Some(3)).unwrap().paused);
+        let resumed = run(parted.path(), true, None).unwrap();
+        assert_eq!(untimed(&whole), untimed(&resumed));
+        // A finished case is reported from its checkpoint, without stepping.
+        let again = run(parted.path(), true, None).unwrap();
+        assert_eq!(untimed(&whole), untimed(&again));
+        let csv = |dir: &Path| {
+            let text = std::fs::read_to_string(dir.join("enright/metrics.csv")).unwrap();
+            text.lines().count()
+        };
+        assert_eq!(csv(straight.path()), csv(parted.path()));
+        // Without --resume the case starts again.
+        assert!(run(parted.path(), false, Some(1)).unwrap().rows.len() == 2);
+    }
+
+    #[test]
+    fn resuming_a_case_refuses_a_checkpoint_of_other_settings() {
+        let dir = tempfile::tempdir().unwrap();
+        run(dir.path(), false, Some(1)).unwrap();
+        let path = Path::new("validate-resume-check.ron");
+        let mut other = Scenario::parse(SCENARIO, path).unwrap();
+        other.dt = 0.1;
+        let options = CaseOptions {
+            quick: false,
+            resume: true,
+            pause_after: None,
+        };
+        let message = match run_scenario_case(&CASES[0], other, path, options, dir.path()) {
+            Ok(_) => panic!("resumed with another dt"),
+            Err(e) => e,
+        };
+        let file = dir.path().join("enright").join(CASE_CHECKPOINT_FILE);
+        assert!(
+            message.starts_with(&file.display().to_string()),
+            "{message}"
+        );
+        assert!(message.contains("other settings"), "{message}");
+    }
 
     /// The shape error is measured where the flow brings the surface back: Enright's whole
     /// period and the rotation's whole turn, not the curl-noise flows, nor half a period.
