@@ -12,8 +12,8 @@
 //!
 //! Each case writes `checkpoint.ron` into its directory at every frame of its scenario's
 //! cadence and when it stops: the run's checkpoint (as `cargo xtask run` writes it) with what
-//! the checks gathered so far (frame failures, the render strip's frames, wall time), floats
-//! in RON's round-trip form, atomically. `--resume` goes on from each case's checkpoint where
+//! the checks gathered so far (frame failures, wall time), floats in RON's round-trip form,
+//! atomically; the render strip's frames go to `strip_<k>.ron` once each, as they are reached. `--resume` goes on from each case's checkpoint where
 //! there is one (a finished case is reported from it without stepping), so an interrupted
 //! run loses at most a frame's steps and its report is the one an uninterrupted run writes,
 //! wall times aside. `--pause-after N` stops each case after N more steps; the report then
@@ -175,8 +175,8 @@ struct CaseCheckpoint {
     run: RunCheckpoint,
     /// The frame failures so far.
     invariant_failures: Vec<String>,
-    /// The render strip's frames so far.
-    strip: Vec<StripFrame>,
+    /// The render strip's frames so far (in `strip_<k>.ron` beside it).
+    strip_frames: usize,
     /// Wall time of the case so far, checks included, in seconds.
     wall_seconds: f64,
 }
@@ -191,19 +191,29 @@ struct StripFrame {
 }
 
 impl StripFrame {
-    fn of((label, mesh): &(String, TriMesh)) -> Self {
-        Self {
+    /// The file of frame `k` in `case_dir`.
+    fn file(case_dir: &Path, k: usize) -> PathBuf {
+        case_dir.join(format!("strip_{k}.ron"))
+    }
+
+    fn write((label, mesh): &(String, TriMesh), file: &Path) -> Result<(), String> {
+        let frame = Self {
             label: label.clone(),
             positions: mesh.positions().iter().map(|p| p.to_array()).collect(),
             triangles: mesh.triangles().to_vec(),
-        }
+        };
+        let text = ron::ser::to_string(&frame).map_err(|e| format!("{}: {e}", file.display()))?;
+        meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
     }
 
-    fn mesh(&self, file: &Path) -> Result<(String, TriMesh), String> {
-        let positions = self.positions.iter().map(|&p| DVec3::from_array(p));
-        TriMesh::try_new(positions.collect(), self.triangles.clone())
-            .map(|mesh| (self.label.clone(), mesh))
-            .map_err(|e| format!("{}: strip frame {:?}: {e}", file.display(), self.label))
+    fn read(file: &Path) -> Result<(String, TriMesh), String> {
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| format!("{}: cannot read a strip frame ({e})", file.display()))?;
+        let frame: Self = ron::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+        let positions = frame.positions.iter().map(|&p| DVec3::from_array(p));
+        TriMesh::try_new(positions.collect(), frame.triangles)
+            .map(|mesh| (frame.label, mesh))
+            .map_err(|e| format!("{}: {e}", file.display()))
     }
 }
 
@@ -359,10 +369,8 @@ fn run_scenario_case(
     if options.resume && checkpoint_file.exists() {
         let checkpoint = CaseCheckpoint::read(&checkpoint_file)?;
         invariant_failures = checkpoint.invariant_failures;
-        strip = checkpoint
-            .strip
-            .iter()
-            .map(|frame| frame.mesh(&checkpoint_file))
+        strip = (0..checkpoint.strip_frames)
+            .map(|k| StripFrame::read(&StripFrame::file(&case_dir, k)))
             .collect::<Result<_, _>>()?;
         wall_before = checkpoint.wall_seconds;
         if checkpoint.run.steps_taken() == scenario.steps {
@@ -415,10 +423,12 @@ fn run_scenario_case(
                         .iter()
                         .any(|&t| (t - row.time).abs() < 0.5 * scenario.dt)
                 {
-                    strip.push((
+                    let frame = (
                         format!("step {}, t = {:.2}", row.step, row.time),
                         mesh.clone(),
-                    ));
+                    );
+                    StripFrame::write(&frame, &StripFrame::file(&case_dir, strip.len()))?;
+                    strip.push(frame);
                 }
                 if row.step % every == 0 || state.last {
                     write_metrics(&case_dir, state.rows)?;
@@ -430,7 +440,7 @@ fn run_scenario_case(
                             state.step_seconds,
                         ),
                         invariant_failures: invariant_failures.clone(),
-                        strip: strip.iter().map(StripFrame::of).collect(),
+                        strip_frames: strip.len(),
                         wall_seconds: wall_before + started.elapsed().as_secs_f64(),
                     }
                     .write(&checkpoint_file)?;
