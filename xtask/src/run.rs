@@ -411,21 +411,13 @@ impl RunCheckpoint {
     }
 
     pub(crate) fn write(&self, file: &Path) -> Result<(), String> {
-        let text = ron::ser::to_string(self).map_err(|e| format!("{}: {e}", file.display()))?;
-        meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
+        write_ron(file, self)
     }
 
     /// Reads `file` and checks it against `scenario` (the one about to run): the same
     /// settings, fewer steps taken than it asks for, and a consistent state.
     fn read(file: &Path, scenario: &Scenario) -> Result<Resume, String> {
-        let text = std::fs::read_to_string(file).map_err(|e| {
-            format!(
-                "{}: cannot read the checkpoint to resume from ({e})",
-                file.display()
-            )
-        })?;
-        let checkpoint: RunCheckpoint =
-            ron::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+        let checkpoint: RunCheckpoint = read_ron(file, "the checkpoint to resume from")?;
         checkpoint.resume(file, scenario)
     }
 
@@ -503,6 +495,23 @@ impl RunCheckpoint {
             step_seconds: checkpoint.step_seconds,
         })
     }
+}
+
+/// Writes `value` to `file` as RON (floats in their round-trip form), atomically.
+pub(crate) fn write_ron(file: &Path, value: &impl Serialize) -> Result<(), String> {
+    let text = ron::ser::to_string(value).map_err(|e| format!("{}: {e}", file.display()))?;
+    meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
+}
+
+/// Reads `file`, `what` it holds (for the error when it cannot be read), as RON; errors name
+/// the file (and the line and column where it breaks off).
+pub(crate) fn read_ron<T: serde::de::DeserializeOwned>(
+    file: &Path,
+    what: &str,
+) -> Result<T, String> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| format!("{}: cannot read {what} ({e})", file.display()))?;
+    ron::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))
 }
 
 /// A run to go on with: its tracker and what it measured so far.

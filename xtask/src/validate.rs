@@ -13,11 +13,12 @@
 //! Each case writes `checkpoint.ron` into its directory at every frame of its scenario's
 //! cadence and when it stops: the run's checkpoint (as `cargo xtask run` writes it) with what
 //! the checks gathered so far (frame failures, wall time), floats in RON's round-trip form,
-//! atomically; the render strip's frames go to `strip_<k>.ron` once each, as they are reached. `--resume` goes on from each case's checkpoint where
-//! there is one (a finished case is reported from it without stepping), so an interrupted
-//! run loses at most a frame's steps and its report is the one an uninterrupted run writes,
-//! wall times aside. `--pause-after N` stops each case after N more steps; the report then
-//! shows it paused, and `--resume` goes on (to split the full suite, hours long, into parts).
+//! atomically; the render strip's frames go to `strip_<k>.ron` once each, as they are
+//! reached. `--resume` goes on from each case's checkpoint where there is one (a finished case
+//! is reported from it without stepping), so an interrupted run loses at most a frame's steps
+//! and its report is the one an uninterrupted run writes, wall times aside. `--pause-after N`
+//! stops each case after N more steps; the report then shows it paused, and `--resume` goes
+//! on (to split the full suite, hours long, into parts).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -37,7 +38,8 @@ use crate::render::{Camera, Fit, RenderStyle, View, render_strip};
 use serde::{Deserialize, Serialize};
 
 use crate::run::{
-    MetricsRow, Progress, Resume, RunCheckpoint, simulate, volume_panels, write_metrics,
+    MetricsRow, Progress, Resume, RunCheckpoint, read_ron, simulate, volume_panels, write_metrics,
+    write_ron,
 };
 use crate::scenario::{Scenario, SurfaceSpec};
 use crate::{Args, workspace_root};
@@ -202,14 +204,11 @@ impl StripFrame {
             positions: mesh.positions().iter().map(|p| p.to_array()).collect(),
             triangles: mesh.triangles().to_vec(),
         };
-        let text = ron::ser::to_string(&frame).map_err(|e| format!("{}: {e}", file.display()))?;
-        meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
+        write_ron(file, &frame)
     }
 
     fn read(file: &Path) -> Result<(String, TriMesh), String> {
-        let text = std::fs::read_to_string(file)
-            .map_err(|e| format!("{}: cannot read a strip frame ({e})", file.display()))?;
-        let frame: Self = ron::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+        let frame: Self = read_ron(file, "a strip frame")?;
         let positions = frame.positions.iter().map(|&p| DVec3::from_array(p));
         TriMesh::try_new(positions.collect(), frame.triangles)
             .map(|mesh| (frame.label, mesh))
@@ -219,18 +218,11 @@ impl StripFrame {
 
 impl CaseCheckpoint {
     fn read(file: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(file).map_err(|e| {
-            format!(
-                "{}: cannot read the case's checkpoint ({e})",
-                file.display()
-            )
-        })?;
-        ron::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))
+        read_ron(file, "the case's checkpoint")
     }
 
     fn write(&self, file: &Path) -> Result<(), String> {
-        let text = ron::ser::to_string(self).map_err(|e| format!("{}: {e}", file.display()))?;
-        meniscus_io::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
+        write_ron(file, self)
     }
 }
 
