@@ -403,7 +403,7 @@ impl RunCheckpoint {
         Self {
             scenario: scenario.clone(),
             tracker: tracker.checkpoint(),
-            positions: surface.positions().iter().map(|p| p.to_array()).collect(),
+            positions: stored_positions(surface),
             triangles: surface.triangles().to_vec(),
             rows: rows.to_vec(),
             step_seconds,
@@ -452,12 +452,7 @@ impl RunCheckpoint {
 
     /// The surface it holds (read from `file`, which errors name).
     pub(crate) fn surface(&self, file: &Path) -> Result<TriMesh, String> {
-        let positions = self
-            .positions
-            .iter()
-            .map(|&p| DVec3::from_array(p))
-            .collect();
-        TriMesh::try_new(positions, self.triangles.clone())
+        stored_mesh(&self.positions, self.triangles.clone())
             .map_err(|e| format!("{}: surface: {e}", file.display()))
     }
 
@@ -495,6 +490,22 @@ impl RunCheckpoint {
             step_seconds: checkpoint.step_seconds,
         })
     }
+}
+
+/// A surface's vertices as a checkpoint stores them.
+pub(crate) fn stored_positions(mesh: &TriMesh) -> Vec<[f64; 3]> {
+    mesh.positions().iter().map(|p| p.to_array()).collect()
+}
+
+/// The closed surface of stored vertices and triangles, checked ([`TriMesh::try_new`]).
+pub(crate) fn stored_mesh(
+    positions: &[[f64; 3]],
+    triangles: Vec<[u32; 3]>,
+) -> Result<TriMesh, meniscus_mesh::MeshError> {
+    TriMesh::try_new(
+        positions.iter().map(|&p| DVec3::from_array(p)).collect(),
+        triangles,
+    )
 }
 
 /// Writes `value` to `file` as RON (floats in their round-trip form), atomically.

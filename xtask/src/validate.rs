@@ -38,8 +38,8 @@ use crate::render::{Camera, Fit, RenderStyle, View, render_strip};
 use serde::{Deserialize, Serialize};
 
 use crate::run::{
-    MetricsRow, Progress, Resume, RunCheckpoint, read_ron, simulate, volume_panels, write_metrics,
-    write_ron,
+    MetricsRow, Progress, Resume, RunCheckpoint, read_ron, simulate, stored_mesh, stored_positions,
+    volume_panels, write_metrics, write_ron,
 };
 use crate::scenario::{Scenario, SurfaceSpec};
 use crate::{Args, workspace_root};
@@ -201,7 +201,7 @@ impl StripFrame {
     fn write((label, mesh): &(String, TriMesh), file: &Path) -> Result<(), String> {
         let frame = Self {
             label: label.clone(),
-            positions: mesh.positions().iter().map(|p| p.to_array()).collect(),
+            positions: stored_positions(mesh),
             triangles: mesh.triangles().to_vec(),
         };
         write_ron(file, &frame)
@@ -209,8 +209,7 @@ impl StripFrame {
 
     fn read(file: &Path) -> Result<(String, TriMesh), String> {
         let frame: Self = read_ron(file, "a strip frame")?;
-        let positions = frame.positions.iter().map(|&p| DVec3::from_array(p));
-        TriMesh::try_new(positions.collect(), frame.triangles)
+        stored_mesh(&frame.positions, frame.triangles)
             .map(|mesh| (frame.label, mesh))
             .map_err(|e| format!("{}: {e}", file.display()))
     }
@@ -894,9 +893,13 @@ mod tests {
         assert!(run(parted.path(), true, Some(3)).unwrap().paused);
         let resumed = run(parted.path(), true, None).unwrap();
         assert_eq!(untimed(&whole), untimed(&resumed));
-        // A finished case is reported from its checkpoint, without stepping.
+        // A finished case is reported from its checkpoint, without stepping: the checkpoint
+        // (with its wall times) is not written again.
+        let checkpoint = parted.path().join("enright").join(CASE_CHECKPOINT_FILE);
+        let written = std::fs::read_to_string(&checkpoint).unwrap();
         let again = run(parted.path(), true, None).unwrap();
         assert_eq!(untimed(&whole), untimed(&again));
+        assert_eq!(std::fs::read_to_string(&checkpoint).unwrap(), written);
         let csv = |dir: &Path| {
             let text = std::fs::read_to_string(dir.join("enright/metrics.csv")).unwrap();
             text.lines().count()
