@@ -247,6 +247,10 @@ struct RemeshFigure {
     rvd_evaluations: usize,
     /// Of the CVT, in the RVD passes.
     rvd_seconds: f64,
+    /// Each phase, its RVD passes and its projections apart (for Lloyd, the initial
+    /// placement of the seeds included; for L-BFGS, the final projection).
+    lloyd: meniscus_cvt::PhaseReport,
+    lbfgs: meniscus_cvt::PhaseReport,
     remesh_timings: meniscus_pipeline::remesh::RemeshTimings,
     normalised_energy: Option<f64>,
     min_angle_deg: f64,
@@ -288,6 +292,8 @@ fn remesh(threads: &[usize]) -> Result<Vec<RemeshFigure>, String> {
             lbfgs_seconds: cvt.lbfgs.seconds,
             rvd_evaluations: cvt.rvd_evaluations,
             rvd_seconds: cvt.lloyd.rvd_seconds + cvt.lbfgs.rvd_seconds,
+            lloyd: cvt.lloyd,
+            lbfgs: cvt.lbfgs,
             remesh_timings: done.report.timings.clone(),
             normalised_energy: cvt.final_normalised_energy,
             min_angle_deg: q.min_angle_deg,

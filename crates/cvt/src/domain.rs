@@ -32,10 +32,18 @@ pub struct CvtDomain<const D: usize> {
     density: Option<Vec<f64>>,
     rvd: RvdConfig,
     area: f64,
-    /// The seeds of the last evaluation, prepared for the kernel: the next evaluation moves
-    /// them ([`VoronoiSeeds::moved`]) instead of preparing its seeds from scratch. Only a
-    /// speed-up: the results are the same bits either way.
-    last_seeds: Mutex<Option<VoronoiSeeds<D>>>,
+    /// The last evaluation's seeds, prepared for the kernel, and the seed each surface
+    /// vertex was found nearest to: the next evaluation moves them ([`VoronoiSeeds::moved`])
+    /// instead of preparing its seeds from scratch, and starts each vertex's search from that
+    /// seed ([`RestrictedVoronoi::with_nearest_hints`]). Only a speed-up: the results are the
+    /// same bits either way.
+    last: Mutex<Option<LastEvaluation<D>>>,
+}
+
+/// What [`CvtDomain::evaluate`] keeps of its last diagram.
+struct LastEvaluation<const D: usize> {
+    seeds: VoronoiSeeds<D>,
+    nearest: Vec<u32>,
 }
 
 /// Spare neighbours the CVT keeps per seed ([`RvdConfig::spare_neighbours`]): the seeds
@@ -115,7 +123,7 @@ impl<const D: usize> CvtDomain<D> {
                 ..RvdConfig::default()
             },
             area,
-            last_seeds: Mutex::new(None),
+            last: Mutex::new(None),
         })
     }
 
@@ -180,13 +188,26 @@ impl<const D: usize> CvtDomain<D> {
     /// optimiser's result (the conformation check's). The domain keeps its own.
     pub fn prepared_seeds(&self, seeds: &[Point<D>]) -> Result<VoronoiSeeds<D>, CvtError> {
         let last = self
-            .last_seeds
+            .last
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         Ok(match last.as_ref() {
-            Some(previous) if previous.len() == seeds.len() => previous.moved(seeds, &self.rvd)?,
+            Some(previous) if previous.seeds.len() == seeds.len() => {
+                previous.seeds.moved(seeds, &self.rvd)?
+            }
             _ => VoronoiSeeds::new(seeds, &self.rvd)?,
         })
+    }
+
+    /// Per surface vertex, the input index of the seed the last evaluation found nearest
+    /// ([`RestrictedVoronoi::nearest_seeds`]; empty before any evaluation): guesses for a
+    /// diagram of seeds near the optimiser's result on the same surface.
+    pub fn last_nearest_seeds(&self) -> Vec<u32> {
+        let last = self
+            .last
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        last.as_ref().map(|l| l.nearest.clone()).unwrap_or_default()
     }
 
     /// One RVD evaluation: mass, centroid, energy and gradient of every cell (with the
@@ -194,23 +215,30 @@ impl<const D: usize> CvtDomain<D> {
     pub fn evaluate(&self, seeds: &[Point<D>]) -> Result<CvtMoments<D>, CvtError> {
         // A poisoned lock only means another evaluation panicked: its cache is still sound.
         let mut last = self
-            .last_seeds
+            .last
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
-        let prepared = match last.take() {
-            Some(previous) if previous.len() == seeds.len() => previous.moved(seeds, &self.rvd)?,
-            _ => VoronoiSeeds::new(seeds, &self.rvd)?,
+        let (prepared, hints) = match last.take() {
+            Some(previous) if previous.seeds.len() == seeds.len() => {
+                (previous.seeds.moved(seeds, &self.rvd)?, previous.nearest)
+            }
+            _ => (VoronoiSeeds::new(seeds, &self.rvd)?, Vec::new()),
         };
-        let moments = {
-            let rvd = RestrictedVoronoi::with_seeds(&self.surface, &prepared);
-            match &self.density {
+        let (moments, nearest) = {
+            let rvd =
+                RestrictedVoronoi::with_seeds(&self.surface, &prepared).with_nearest_hints(&hints);
+            let moments = match &self.density {
                 None => rvd.cvt(),
                 Some(rho) => {
                     rvd.cvt_with_density(&DensityCvtIntegrator::try_new(&self.surface, rho)?)
                 }
-            }
+            };
+            (moments, rvd.nearest_seeds())
         };
-        *last = Some(prepared);
+        *last = Some(LastEvaluation {
+            seeds: prepared,
+            nearest,
+        });
         Ok(moments)
     }
 

@@ -37,6 +37,9 @@ pub struct RestrictedVoronoi<'s, const D: usize> {
     /// Per surface vertex: the internal seed whose cell holds it, or [`UNKNOWN_CELL`] until a
     /// traversal has needed it.
     corner_cell: Vec<AtomicU32>,
+    /// Per surface vertex: the internal seed its cell search starts from, or
+    /// [`UNKNOWN_CELL`]; empty when no guesses were given ([`Self::with_nearest_hints`]).
+    start_hint: Vec<u32>,
 }
 
 /// A vertex whose cell is not yet known.
@@ -71,7 +74,50 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             corner_cell: (0..surface.points().len())
                 .map(|_| AtomicU32::new(UNKNOWN_CELL))
                 .collect(),
+            start_hint: Vec::new(),
         }
+    }
+
+    /// Starts the search for the cell of each surface vertex from a guess: `hints[v]` is the
+    /// input index of a seed thought nearest to vertex `v`, for instance what
+    /// [`Self::nearest_seeds`] found for nearby seeds on the same surface (an optimiser's
+    /// previous iterate). Any value is allowed, and a missing entry, an out-of-range index or
+    /// [`u32::MAX`] means no guess: each cell is certified by the same test whatever the
+    /// start, so guesses change the speed, never the result.
+    pub fn with_nearest_hints(mut self, hints: &[u32]) -> Self {
+        if hints.is_empty() {
+            self.start_hint.clear();
+            return self;
+        }
+        let original = &self.seeds.original;
+        let mut internal = vec![UNKNOWN_CELL; original.len()];
+        for (k, &o) in original.iter().enumerate() {
+            internal[o as usize] = k as u32;
+        }
+        self.start_hint = (0..self.surface.points().len())
+            .map(|v| {
+                hints
+                    .get(v)
+                    .and_then(|&h| internal.get(h as usize))
+                    .copied()
+                    .unwrap_or(UNKNOWN_CELL)
+            })
+            .collect();
+        self
+    }
+
+    /// Per surface vertex, the input index of the seed whose cell holds it (the nearest seed,
+    /// ties to the smaller index), as the traversals so far found it; [`u32::MAX`] for a
+    /// vertex they have not needed (after a whole traversal, only vertices of no triangle).
+    /// Read-only: what [`Self::with_nearest_hints`] takes for the next diagram.
+    pub fn nearest_seeds(&self) -> Vec<u32> {
+        self.corner_cell
+            .iter()
+            .map(|c| match c.load(Ordering::Relaxed) {
+                UNKNOWN_CELL => u32::MAX,
+                cell => self.seeds.original[cell as usize],
+            })
+            .collect()
     }
 
     /// The surface.
@@ -239,7 +285,8 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
 
     /// The internal seeds whose cells hold the three corners of `tri` (nearest seed in the
     /// kernel's model, ties by input index), from the per-vertex cache or by a walk that
-    /// starts at a known corner of the triangle or at `previous`.
+    /// starts at the vertex's hint, else at a known corner of the triangle or at
+    /// `previous`.
     #[inline]
     fn corner_cells(
         &self,
@@ -255,10 +302,12 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             if cells[m] != UNKNOWN_CELL {
                 continue;
             }
-            let start = cells
-                .iter()
+            let start = self
+                .start_hint
+                .get(tri.vertices[m] as usize)
                 .copied()
-                .find(|&c| c != UNKNOWN_CELL)
+                .filter(|&h| h != UNKNOWN_CELL)
+                .or_else(|| cells.iter().copied().find(|&c| c != UNKNOWN_CELL))
                 .or(previous);
             let c = tri.corners[m];
             let cell = match start {

@@ -39,14 +39,18 @@
 //! **For the other stages.** An optimiser (Lloyd, L-BFGS) builds the [`Surface`] once per
 //! optimisation, then per iteration `RestrictedVoronoi::with_seeds(&surface, &prepared).cvt()`
 //! (`prepared` a [`VoronoiSeeds`], from `VoronoiSeeds::new` or the last one's `moved`) for
-//! mass, centroids, energy and gradient together (or `.cvt_with_density(..)`); its own
+//! mass, centroids, energy and gradient together (or `.cvt_with_density(..)`), each
+//! surface vertex's cell search starting from the seed the last diagram found for it
+//! ([`RestrictedVoronoi::nearest_seeds`] into the next one's
+//! [`RestrictedVoronoi::with_nearest_hints`]; a guess, never a result); its own
 //! objective implements [`PolygonIntegrator`]. The conformation checks and the dual surface
 //! read [`Diagram::combinatorics`] (a cell is a disc when it has one component with Euler
 //! characteristic 1 and one boundary loop; two cells should share at most one open arc;
 //! [`DualTriangle`]s are oriented like the surface). The volume stage integrates its cone
 //! volumes and walls over every piece with its labelled vertices (a [`PolygonIntegrator`]);
 //! its seeds stay put while the surface moves, so it prepares them once ([`VoronoiSeeds`])
-//! and builds each diagram with [`RestrictedVoronoi::with_seeds`], or reads the pieces of a
+//! and builds each diagram with [`RestrictedVoronoi::with_seeds`] (the moved surface's
+//! vertices hinted with the unmoved one's cells), or reads the pieces of a
 //! diagram stored earlier ([`Diagram`], [`Diagram::into_owned`]) through [`PieceBlocks`],
 //! which both implement with the same blocks, order and bits.
 

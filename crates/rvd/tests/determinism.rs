@@ -225,3 +225,78 @@ fn stored_diagrams_replay_the_kernels_pieces() {
     let (few, _) = surface_points(&mesh, 200, 0.01, 12);
     check_replay("sphere, 200 seeds", &surface, &to_points3(&few));
 }
+
+/// The input index of the seed nearest to `x` by brute force (ties to the smaller index).
+fn brute_nearest<const D: usize>(x: &Point<D>, seeds: &[Point<D>]) -> u32 {
+    let distance = |p: &Point<D>| {
+        let mut s = 0.0;
+        for d in 0..D {
+            s += (x[d] - p[d]) * (x[d] - p[d]);
+        }
+        s
+    };
+    let mut best = 0;
+    for (j, p) in seeds.iter().enumerate() {
+        if distance(p) < distance(&seeds[best]) {
+            best = j;
+        }
+    }
+    best as u32
+}
+
+fn check_hints<const D: usize>(name: &str, surface: &Surface<D>, seeds: &[Point<D>]) {
+    let prepared = VoronoiSeeds::new(seeds, &RvdConfig::default()).unwrap();
+    let plain = RestrictedVoronoi::with_seeds(surface, &prepared);
+    let expected = fingerprint(&plain);
+    let nearest = plain.nearest_seeds();
+    for (v, x) in surface.points().iter().enumerate() {
+        assert_eq!(
+            nearest[v],
+            brute_nearest(x, seeds),
+            "{name}: vertex {v}'s nearest seed"
+        );
+    }
+    let n = seeds.len() as u32;
+    let vertices = surface.points().len() as u32;
+    let hint_sets: [(&str, Vec<u32>); 5] = [
+        ("the found cells", nearest.clone()),
+        // Seeds anywhere: most guesses far from their vertex.
+        (
+            "scattered",
+            (0..vertices).map(|v| v.wrapping_mul(7919) % n).collect(),
+        ),
+        ("one seed for all", vec![n - 1; vertices as usize]),
+        ("out of range", vec![n; vertices as usize]),
+        ("too few", nearest[..nearest.len() / 2].to_vec()),
+    ];
+    for (what, hints) in hint_sets {
+        let hinted = RestrictedVoronoi::with_seeds(surface, &prepared).with_nearest_hints(&hints);
+        assert!(
+            fingerprint(&hinted) == expected,
+            "{name}: hints ({what}) change the diagram"
+        );
+        assert_eq!(hinted.nearest_seeds(), nearest, "{name}: hints ({what})");
+    }
+}
+
+#[test]
+fn nearest_hints_change_nothing_but_the_speed() {
+    let mesh = sphere(30);
+    let surface = Surface::from_mesh(&mesh).unwrap();
+    let (points, normals) = surface_points(&mesh, 1500, 0.01, 7);
+    let seeds = to_points3(&points);
+    check_hints("sphere 3d", &surface, &seeds);
+    // Duplicates: a guess of the larger of two equal seeds must still give the smaller.
+    let mut doubled = seeds.clone();
+    doubled.extend_from_slice(&seeds[..500]);
+    check_hints("sphere, duplicate seeds", &surface, &doubled);
+    // Seeds on the surface's own vertices: ties everywhere along the bisectors.
+    let on_vertices: Vec<Point<3>> = surface.points().iter().step_by(3).copied().collect();
+    check_hints("sphere, seeds on vertices", &surface, &on_vertices);
+    let lifted = Surface::lifted(&mesh, 0.1).unwrap();
+    check_hints(
+        "sphere 6d",
+        &lifted,
+        &meniscus_rvd::lift_seeds(&points, &normals, 0.1).unwrap(),
+    );
+}

@@ -123,7 +123,7 @@ pub fn local_volumes_about(
         return Err(VolumeError::NonFiniteOrigin);
     }
     let evaluator = Evaluator::new(s_adv, seeds, origin, None)?;
-    Ok(evaluator.evaluate(s_new, None)?.volumes)
+    Ok(evaluator.evaluate(s_new, None, &[])?.volumes)
 }
 
 /// Like [`local_volumes`], with the Jacobian of the volumes with respect to moving each
@@ -138,7 +138,7 @@ pub fn local_volumes_with_jacobian(
     check_inputs(s_new, s_adv, seeds)?;
     check_directions(s_new, directions)?;
     let evaluator = Evaluator::new(s_adv, seeds, default_origin(s_new, s_adv), None)?;
-    let evaluation = evaluator.evaluate(s_new, Some(directions))?;
+    let evaluation = evaluator.evaluate(s_new, Some(directions), &[])?;
     let jacobian = evaluation
         .jacobian
         .expect("asked for the Jacobian, so it is there");
@@ -213,6 +213,10 @@ pub(crate) fn check_mesh(mesh: &TriMesh, surface: SurfaceRole) -> Result<(), Vol
 pub(crate) struct Evaluation {
     pub volumes: LocalVolumes,
     pub jacobian: Option<VolumeJacobian>,
+    /// Per vertex of `S_new`, the seed found nearest
+    /// ([`meniscus_rvd::RestrictedVoronoi::nearest_seeds`]): the guesses for the diagrams
+    /// of the same surface moved a little.
+    pub nearest_seeds: Vec<u32>,
 }
 
 /// The fixed side of the computation: seeds, origin and the `S_adv` contributions.
@@ -270,9 +274,9 @@ impl<'a> Evaluator<'a> {
     ) -> Result<Self, VolumeError> {
         let pieces = match stored_adv {
             Some(diagram) => PiecesFrom::Stored(prepared.get(), diagram),
-            None => PiecesFrom::Kernel(prepared.get()),
+            None => PiecesFrom::Kernel(prepared.get(), &[]),
         };
-        let adv = surface_cells(
+        let (adv, _) = surface_cells(
             s_adv,
             SurfaceRole::Advected,
             seeds,
@@ -298,11 +302,14 @@ impl<'a> Evaluator<'a> {
     }
 
     /// The local volumes of `s_new` (checked by the caller), with the Jacobian along
-    /// `directions` when given.
+    /// `directions` when given; each vertex's cell is searched from its seed in `hints` (see
+    /// [`meniscus_rvd::RestrictedVoronoi::with_nearest_hints`]: only the speed depends on
+    /// them).
     pub fn evaluate(
         &self,
         s_new: &TriMesh,
         directions: Option<&[DVec3]>,
+        hints: &[u32],
     ) -> Result<Evaluation, VolumeError> {
         let area_vectors: Vec<DVec3>;
         let jacobian_input = match directions {
@@ -320,11 +327,11 @@ impl<'a> Evaluator<'a> {
             }
             None => None,
         };
-        let new = surface_cells(
+        let (new, nearest_seeds) = surface_cells(
             s_new,
             SurfaceRole::New,
             &self.seeds,
-            PiecesFrom::Kernel(self.prepared.get()),
+            PiecesFrom::Kernel(self.prepared.get(), hints),
             self.origin,
             jacobian_input.as_ref(),
             None,
@@ -405,6 +412,7 @@ impl<'a> Evaluator<'a> {
                 inexact_cells: (0..n as u32).filter(|&i| inexact[i as usize]).collect(),
             },
             jacobian,
+            nearest_seeds,
         })
     }
 
@@ -469,7 +477,8 @@ struct Wall {
 }
 
 /// The per-cell contributions of one surface, from a diagram computed here or a stored one
-/// (see [`PiecesFrom`]): the same bits either way.
+/// (see [`PiecesFrom`]): the same bits either way; with the seed found nearest to each vertex
+/// when the diagram was computed here (empty otherwise).
 fn surface_cells(
     mesh: &TriMesh,
     role: SurfaceRole,
@@ -478,7 +487,7 @@ fn surface_cells(
     origin: DVec3,
     jacobian: Option<&JacobianInput<'_>>,
     sources: Option<&[f64]>,
-) -> Result<Vec<CellSide>, VolumeError> {
+) -> Result<(Vec<CellSide>, Vec<u32>), VolumeError> {
     let rvd_error = |source| VolumeError::Rvd {
         surface: role,
         source,
@@ -488,12 +497,16 @@ fn surface_cells(
             // Checked against the mesh itself: the same bits as the diagram's surface make
             // the same surface, validated when the diagram was computed.
             check_stored(diagram, mesh, prepared, role)?;
-            Ok(gather(diagram, seeds, origin, jacobian, sources))
+            Ok((
+                gather(diagram, seeds, origin, jacobian, sources),
+                Vec::new(),
+            ))
         }
-        PiecesFrom::Kernel(prepared) => {
+        PiecesFrom::Kernel(prepared, hints) => {
             let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
-            let rvd = RestrictedVoronoi::with_seeds(&surface, prepared);
-            Ok(gather(&rvd, seeds, origin, jacobian, sources))
+            let rvd = RestrictedVoronoi::with_seeds(&surface, prepared).with_nearest_hints(hints);
+            let cells = gather(&rvd, seeds, origin, jacobian, sources);
+            Ok((cells, rvd.nearest_seeds()))
         }
     }
 }
@@ -501,8 +514,9 @@ fn surface_cells(
 /// Where a surface's pieces come from.
 #[derive(Clone, Copy)]
 enum PiecesFrom<'p> {
-    /// A diagram of the prepared seeds computed on the surface.
-    Kernel(&'p VoronoiSeeds<3>),
+    /// A diagram of the prepared seeds computed on the surface, each vertex's cell searched
+    /// from its seed in the hints.
+    Kernel(&'p VoronoiSeeds<3>, &'p [u32]),
     /// A stored diagram of the prepared seeds, said to be on the surface (checked).
     Stored(&'p VoronoiSeeds<3>, &'p Diagram<'p, 3>),
 }

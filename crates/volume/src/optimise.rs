@@ -421,7 +421,7 @@ impl<'a> VolumeProblem<'a> {
         let normals = s_new.vertex_normals();
         // The Jacobian's columns of the vertices a run holds are never read (their steps
         // are zero), so one evaluation along every normal serves every run.
-        let initial = evaluator.evaluate(s_new, Some(&normals))?;
+        let initial = evaluator.evaluate(s_new, Some(&normals), &[])?;
         Ok(Self {
             s_new,
             seeds_len: seeds.len(),
@@ -537,7 +537,9 @@ impl<'a> VolumeProblem<'a> {
                     d_try[k] = (d[k] + t * step[k]).clamp(-limit, limit);
                 }
                 place(&mut trial, x0, &normals, &d_try, 0.0);
-                let ev_try = evaluator.evaluate(&trial, Some(&normals))?;
+                // Each vertex's nearest seed on the unmoved S_new starts its search.
+                let ev_try =
+                    evaluator.evaluate(&trial, Some(&normals), &self.initial.nearest_seeds)?;
                 evaluations += 1;
                 let objective_try = ev_try.volumes.sum_of_squares() + mu * geometry.energy(&d_try);
                 if objective_try < objective {
