@@ -313,12 +313,7 @@ impl<const D: usize> CvtDomain<D> {
         let t0 = Instant::now();
         let moments = self.evaluate(seeds)?;
         let t1 = Instant::now();
-        let targets: Vec<Point<D>> = seeds
-            .iter()
-            .zip(&moments.centroids)
-            .map(|(p, c)| std::array::from_fn(|k| p[k] + omega * (c[k] - p[k])))
-            .collect();
-        let seeds = self.place_all(&targets, hints)?;
+        let seeds = self.place_all(&relaxed_targets(seeds, &moments.centroids, omega), hints)?;
         let t2 = Instant::now();
         Ok(LloydStep {
             seeds,
@@ -349,6 +344,20 @@ pub struct LloydStep<const D: usize> {
     pub rvd_seconds: f64,
     /// Seconds projecting.
     pub projection_seconds: f64,
+}
+
+/// Where an over-relaxed Lloyd step sends each seed `p` before placing it on the surface:
+/// `p + omega (c − p)`, `c` its cell's centroid.
+pub(crate) fn relaxed_targets<const D: usize>(
+    seeds: &[Point<D>],
+    centroids: &[Point<D>],
+    omega: f64,
+) -> Vec<Point<D>> {
+    seeds
+        .iter()
+        .zip(centroids)
+        .map(|(p, c)| std::array::from_fn(|k| p[k] + omega * (c[k] - p[k])))
+        .collect()
 }
 
 /// `‖g‖` over all coordinates, summed in seed order.

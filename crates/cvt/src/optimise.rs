@@ -6,6 +6,7 @@ use glam::DVec3;
 use meniscus_mesh::TriMesh;
 use meniscus_rvd::{Point, spatial_part};
 
+use crate::domain::{gradient_norm, relaxed_targets};
 use crate::report::{CvtReport, IterationRecord, Phase, PhaseReport};
 use crate::{CvtConfig, CvtDomain, CvtError, Dimension, LbfgsSettings};
 
@@ -101,30 +102,43 @@ fn run<const D: usize>(
         } else {
             config.lloyd_over_relaxation
         };
-        let step = domain.lloyd_step_relaxed(&lifted, &mut hints, omega)?;
+        // The step of `CvtDomain::lloyd_step_relaxed`, its placement left until it is known
+        // to be needed.
+        let t1 = Instant::now();
+        let moments = domain.evaluate(&lifted)?;
         evaluations += 1;
-        lloyd.rvd_seconds += step.rvd_seconds;
-        lloyd.projection_seconds += step.projection_seconds;
+        lloyd.rvd_seconds += t1.elapsed().as_secs_f64();
+        let (energy, gradient_norm) = (moments.energy, gradient_norm(&moments.gradient));
         records.push(IterationRecord {
             phase: Phase::Lloyd,
             iteration: k,
-            energy: step.energy,
-            gradient_norm: step.gradient_norm,
-            normalised_energy: domain.normalised_energy(step.energy, n),
+            energy,
+            gradient_norm,
+            normalised_energy: domain.normalised_energy(energy, n),
             rvd_evaluations: evaluations,
             seconds: start.elapsed().as_secs_f64(),
         });
         if k == 0 {
-            (e0, g0) = (step.energy, step.gradient_norm);
-        } else if step.gradient_norm <= stop.relative_gradient * g0
-            || e_prev - step.energy <= stop.relative_energy_change * e0
+            (e0, g0) = (energy, gradient_norm);
+        } else if gradient_norm <= stop.relative_gradient * g0
+            || e_prev - energy <= stop.relative_energy_change * e0
         {
             // The current seeds already satisfy the stop rule: keep them, not the step.
             break;
         }
-        e_prev = step.energy;
-        lifted = step.seeds;
-        centroids = Some(step.centroids);
+        e_prev = energy;
+        // L-BFGS starts from the last step's centroids: that step's seeds would go unused,
+        // so they are not placed (the placements' triangle hints only make later ones
+        // faster, never different).
+        if k + 1 < config.lloyd_iterations || config.lbfgs_iterations == 0 {
+            let t2 = Instant::now();
+            lifted = domain.place_all(
+                &relaxed_targets(&lifted, &moments.centroids, omega),
+                &mut hints,
+            )?;
+            lloyd.projection_seconds += t2.elapsed().as_secs_f64();
+        }
+        centroids = Some(moments.centroids);
         lloyd.iterations += 1;
     }
     lloyd.rvd_evaluations = evaluations;
