@@ -8,6 +8,7 @@
 //! number of threads) and finished per cell in parallel.
 
 use std::ops::Range;
+use std::sync::Mutex;
 
 use glam::DVec3;
 use meniscus_rvd::{EdgeSupport, Piece, PieceBlocks, VertexLabel};
@@ -108,6 +109,19 @@ const SEGMENTS_PER_PIECE: usize = 2;
 const TERMS_PER_PIECE: usize = 3;
 
 impl BlockSums {
+    /// A reused block's lists emptied, or else new ones sized by [`Self::with_capacity`].
+    fn reused_or_new(reused: Option<Self>, triangles: usize, jacobian: bool) -> Self {
+        match reused {
+            Some(mut sums) => {
+                sums.pieces.clear();
+                sums.segments.clear();
+                sums.jacobian.clear();
+                sums
+            }
+            None => Self::with_capacity(triangles, jacobian),
+        }
+    }
+
     /// Empty lists with room for the pieces of `triangles` triangles (Jacobian terms only
     /// when they are gathered).
     fn with_capacity(triangles: usize, jacobian: bool) -> Self {
@@ -124,12 +138,13 @@ impl BlockSums {
     }
 }
 
-/// What one surface's pieces contribute, gathered per block.
-struct CellIntegrator<'a> {
-    origin: DVec3,
-    jacobian: Option<&'a JacobianInput<'a>>,
+/// What one surface's pieces contribute, gathered per block: cone volumes about `origin`,
+/// the Jacobian when asked, the sources when given.
+pub(crate) struct CellIntegrator<'a> {
+    pub origin: DVec3,
+    pub jacobian: Option<&'a JacobianInput<'a>>,
     /// Per-triangle sources, spread over the pieces by area.
-    sources: Option<&'a [f64]>,
+    pub sources: Option<&'a [f64]>,
 }
 
 impl CellIntegrator<'_> {
@@ -180,26 +195,39 @@ impl CellIntegrator<'_> {
     }
 }
 
+/// The large lists [`gather`] fills and empties again, kept from one gathering to the next
+/// (an optimisation's every evaluation): allocated afresh each time, lists of megabytes went
+/// back to the system when freed and cost a page fault per 4 KiB when written again. Which
+/// buffer a block gets changes no result.
+#[derive(Default)]
+pub(crate) struct GatherScratch {
+    blocks: Vec<BlockSums>,
+    segments: Vec<(u32, Segment)>,
+    terms: Vec<(u32, u32, f64)>,
+}
+
 /// The per-cell contributions of one surface, for every seed (`sources`: one per triangle of
 /// the surface, or none). Per-cell sums add each block's partial sum in block order; lists
 /// keep the traversal order (both independent of the number of threads).
 pub(crate) fn gather(
     rvd: &impl PieceBlocks<3>,
     seeds: &[DVec3],
-    origin: DVec3,
-    jacobian: Option<&JacobianInput<'_>>,
-    sources: Option<&[f64]>,
+    integrator: &CellIntegrator<'_>,
+    scratch: &mut GatherScratch,
 ) -> Vec<CellSide> {
-    let integrator = CellIntegrator {
-        origin,
-        jacobian,
-        sources,
-    };
+    let jacobian = integrator.jacobian;
     // Sized for the block from the start: growing these lists by doubling copied each of
     // them about once more.
     let per_block = rvd.block_triangles();
+    let spare = Mutex::new(std::mem::take(&mut scratch.blocks));
     let blocks = rvd.fold_blocks(
-        || BlockSums::with_capacity(per_block, jacobian.is_some()),
+        || {
+            let reused = spare
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .pop();
+            BlockSums::reused_or_new(reused, per_block, jacobian.is_some())
+        },
         |sums, piece| integrator.add_piece(piece, sums),
     );
     let n = seeds.len();
@@ -234,13 +262,23 @@ pub(crate) fn gather(
             }
         }
     }
-    let segments = by_seed(n, blocks.iter().map(|b| b.segments.as_slice()), |e| e.0);
-    let terms = by_seed(n, blocks.iter().map(|b| b.jacobian.as_slice()), |e| e.0);
-    drop(blocks);
-    let (mut segments, segment_offsets) = segments;
-    let (mut terms, term_offsets) = terms;
-    let segment_runs = split_runs(&mut segments, &segment_offsets);
-    let term_runs = split_runs(&mut terms, &term_offsets);
+    let segments = &mut scratch.segments;
+    let terms = &mut scratch.terms;
+    let segment_offsets = by_seed(
+        n,
+        blocks.iter().map(|b| b.segments.as_slice()),
+        |e| e.0,
+        segments,
+    );
+    let term_offsets = by_seed(
+        n,
+        blocks.iter().map(|b| b.jacobian.as_slice()),
+        |e| e.0,
+        terms,
+    );
+    scratch.blocks = blocks;
+    let segment_runs = split_runs(segments, &segment_offsets);
+    let term_runs = split_runs(terms, &term_offsets);
     segment_runs
         .into_par_iter()
         .zip(term_runs)
@@ -259,8 +297,9 @@ pub(crate) fn gather(
         .collect()
 }
 
-/// The items of every part, grouped by seed (a stable counting sort: within a seed, in the
-/// order of the parts and of each part), and the offset of each seed's run (`n + 1`).
+/// The items of every part, grouped by seed into `out` (a stable counting sort: within a
+/// seed, in the order of the parts and of each part; `out`'s old items are dropped, its
+/// capacity kept); returns the offset of each seed's run (`n + 1`).
 ///
 /// The scatter, whose writes land anywhere, is the costly part: with several threads each
 /// takes a range of seeds holding about as many items as the others, scans every part and
@@ -269,7 +308,9 @@ fn by_seed<'a, T: Copy + Send + Sync + 'a>(
     n: usize,
     parts: impl Iterator<Item = &'a [T]> + Clone,
     seed_of: impl Fn(&T) -> u32 + Sync,
-) -> (Vec<T>, Vec<usize>) {
+    out: &mut Vec<T>,
+) -> Vec<usize> {
+    out.clear();
     let parts: Vec<&[T]> = parts.collect();
     let mut offsets = vec![0usize; n + 1];
     let mut total = 0;
@@ -285,9 +326,9 @@ fn by_seed<'a, T: Copy + Send + Sync + 'a>(
     // Every slot is written once below; any item fills them first (no `Option` per slot,
     // no second pass to unwrap it).
     let Some(&filler) = parts.iter().find_map(|part| part.first()) else {
-        return (Vec::new(), offsets);
+        return offsets;
     };
-    let mut out = vec![filler; total];
+    out.resize(total, filler);
     let ranges = rayon::current_num_threads()
         .min(total / MIN_ITEMS_PER_RANGE)
         .max(1);
@@ -318,7 +359,7 @@ fn by_seed<'a, T: Copy + Send + Sync + 'a>(
             }
         }
     });
-    (out, offsets)
+    offsets
 }
 
 /// Items per seed range at least in [`by_seed`]'s parallel scatter.
@@ -570,7 +611,17 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .expect("pool")
-                .install(|| by_seed(n as usize, parts.iter().map(Vec::as_slice), |e| e.0));
+                .install(|| {
+                    // A reused list's old items must go.
+                    let mut out = vec![(7, 7); 9];
+                    let offsets = by_seed(
+                        n as usize,
+                        parts.iter().map(Vec::as_slice),
+                        |e| e.0,
+                        &mut out,
+                    );
+                    (out, offsets)
+                });
             assert_eq!(out, expected, "{threads} threads");
             for s in 0..n as usize {
                 assert!(

@@ -2,12 +2,14 @@
 //! [`local_volumes_with_jacobian`], and the evaluator the optimiser reuses (the `S_adv` side
 //! is computed once, the `S_new` side each time its vertices move).
 
+use std::sync::Mutex;
+
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
 use meniscus_rvd::{Diagram, RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds};
 use rayon::prelude::*;
 
-use crate::cells::{CellSide, JacobianInput, gather};
+use crate::cells::{CellIntegrator, CellSide, GatherScratch, JacobianInput, gather};
 use crate::sparse::SparseRows;
 use crate::walls::{
     BetweenFace, ClosingCounts, SurfaceView, WallInput, between_face_volume, wall_volume,
@@ -230,6 +232,9 @@ pub(crate) struct Evaluator<'a> {
     volume_adv: f64,
     /// Whether the evaluations subtract the cells' sources (`CellSide::source` of `adv`).
     with_sources: bool,
+    /// The gathering's large lists, kept from evaluation to evaluation (only the speed
+    /// depends on them).
+    scratch: Mutex<GatherScratch>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -276,14 +281,18 @@ impl<'a> Evaluator<'a> {
             Some(diagram) => PiecesFrom::Stored(prepared.get(), diagram),
             None => PiecesFrom::Kernel(prepared.get(), &[]),
         };
+        let mut scratch = GatherScratch::default();
         let (adv, _) = surface_cells(
             s_adv,
             SurfaceRole::Advected,
             seeds,
             pieces,
-            origin,
-            None,
-            sources,
+            &CellIntegrator {
+                origin,
+                jacobian: None,
+                sources,
+            },
+            &mut scratch,
         )?;
         Ok(Self {
             seeds: seeds.to_vec(),
@@ -293,6 +302,7 @@ impl<'a> Evaluator<'a> {
             adv_mesh: s_adv,
             volume_adv: s_adv.signed_volume(),
             with_sources: sources.is_some(),
+            scratch: Mutex::new(scratch),
         })
     }
 
@@ -327,14 +337,21 @@ impl<'a> Evaluator<'a> {
             }
             None => None,
         };
+        // A poisoned lock only means another evaluation panicked: buffers hold no results.
         let (new, nearest_seeds) = surface_cells(
             s_new,
             SurfaceRole::New,
             &self.seeds,
             PiecesFrom::Kernel(self.prepared.get(), hints),
-            self.origin,
-            jacobian_input.as_ref(),
-            None,
+            &CellIntegrator {
+                origin: self.origin,
+                jacobian: jacobian_input.as_ref(),
+                sources: None,
+            },
+            &mut self
+                .scratch
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner()),
         )?;
         let n = self.seeds.len();
         let input = WallInput {
@@ -484,9 +501,8 @@ fn surface_cells(
     role: SurfaceRole,
     seeds: &[DVec3],
     pieces: PiecesFrom<'_>,
-    origin: DVec3,
-    jacobian: Option<&JacobianInput<'_>>,
-    sources: Option<&[f64]>,
+    integrator: &CellIntegrator<'_>,
+    scratch: &mut GatherScratch,
 ) -> Result<(Vec<CellSide>, Vec<u32>), VolumeError> {
     let rvd_error = |source| VolumeError::Rvd {
         surface: role,
@@ -497,15 +513,12 @@ fn surface_cells(
             // Checked against the mesh itself: the same bits as the diagram's surface make
             // the same surface, validated when the diagram was computed.
             check_stored(diagram, mesh, prepared, role)?;
-            Ok((
-                gather(diagram, seeds, origin, jacobian, sources),
-                Vec::new(),
-            ))
+            Ok((gather(diagram, seeds, integrator, scratch), Vec::new()))
         }
         PiecesFrom::Kernel(prepared, hints) => {
             let surface = Surface::from_mesh(mesh).map_err(rvd_error)?;
             let rvd = RestrictedVoronoi::with_seeds(&surface, prepared).with_nearest_hints(hints);
-            let cells = gather(&rvd, seeds, origin, jacobian, sources);
+            let cells = gather(&rvd, seeds, integrator, scratch);
             Ok((cells, rvd.nearest_seeds()))
         }
     }
