@@ -283,15 +283,14 @@ pub(crate) fn gather(
         .into_par_iter()
         .zip(term_runs)
         .enumerate()
-        .map(|(i, (segs, row))| {
+        .map_init(PairScratch::default, |pair_scratch, (i, runs)| {
             finish_cell(
                 i,
-                six_cone[i],
-                source[i],
-                segs,
-                row,
+                (six_cone[i], source[i]),
+                runs,
                 seeds,
                 jacobian.is_some(),
+                pair_scratch,
             )
         })
         .collect()
@@ -376,14 +375,18 @@ fn split_runs<'a, T>(mut items: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [
     runs
 }
 
+/// One seed's runs of bisector segments and of Jacobian terms, grouped by [`by_seed`].
+type CellRuns<'a> = (&'a mut [(u32, Segment)], &'a mut [(u32, u32, f64)]);
+
+/// Seed `seed`'s side from its sums (six times its cone volume, its share of the sources)
+/// and its runs of bisector segments and Jacobian terms; `scratch` only lends buffers.
 fn finish_cell(
     seed: usize,
-    six_cone: f64,
-    source: f64,
-    segments: &mut [(u32, Segment)],
-    terms: &mut [(u32, u32, f64)],
+    (six_cone, source): (f64, f64),
+    (segments, terms): CellRuns<'_>,
     seeds: &[DVec3],
     jacobian: bool,
+    scratch: &mut PairScratch,
 ) -> CellSide {
     // Grouped by neighbour, stable: within a pair, traversal order.
     segments.sort_by_key(|s| s.1.neighbour);
@@ -393,7 +396,6 @@ fn finish_cell(
     let mut pairs = Vec::with_capacity(neighbours.len());
     let mut g = segments.partition_point(|s| s.1.neighbour as usize <= seed);
     let mut arc_ends = Vec::with_capacity(2 * (segments.len() - g));
-    let mut scratch = PairScratch::default();
     while g < segments.len() {
         let j = segments[g].1.neighbour;
         let mut h = g + 1;
@@ -401,13 +403,7 @@ fn finish_cell(
             h += 1;
         }
         let m = 0.5 * (seeds[seed] + seeds[j as usize]);
-        pairs.push(pair_side(
-            j,
-            m,
-            &segments[g..h],
-            &mut arc_ends,
-            &mut scratch,
-        ));
+        pairs.push(pair_side(j, m, &segments[g..h], &mut arc_ends, scratch));
         g = h;
     }
     let mut row: Vec<(u32, f64)> = Vec::with_capacity(if jacobian { terms.len() } else { 0 });
@@ -450,7 +446,8 @@ fn segment_end(label: VertexLabel, tri: [u32; 3], at_start: bool) -> SegmentEnd 
     }
 }
 
-/// Lists [`pair_side`] fills and empties again, kept from pair to pair of one cell.
+/// Lists [`pair_side`] fills and empties again, kept from pair to pair and from cell to cell
+/// of one worker.
 #[derive(Default)]
 struct PairScratch {
     starts: Vec<ArcEnd>,
