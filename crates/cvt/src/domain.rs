@@ -199,17 +199,6 @@ impl<const D: usize> CvtDomain<D> {
         })
     }
 
-    /// Per surface vertex, the input index of the seed the last evaluation found nearest
-    /// ([`RestrictedVoronoi::nearest_seeds`]; empty before any evaluation): guesses for a
-    /// diagram of seeds near the optimiser's result on the same surface.
-    pub fn last_nearest_seeds(&self) -> Vec<u32> {
-        let last = self
-            .last
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner());
-        last.as_ref().map(|l| l.nearest.clone()).unwrap_or_default()
-    }
-
     /// One RVD evaluation: mass, centroid, energy and gradient of every cell (with the
     /// density if there is one).
     pub fn evaluate(&self, seeds: &[Point<D>]) -> Result<CvtMoments<D>, CvtError> {

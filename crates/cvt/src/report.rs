@@ -46,8 +46,8 @@ pub struct PhaseReport {
     pub rvd_seconds: f64,
     /// Of which projecting seeds onto the surface (for Lloyd, the initial placement of the
     /// input seeds included, and the last step's placement left out when L-BFGS follows,
-    /// which starts from that step's centroids; for L-BFGS, the final projection). The rest of an L-BFGS phase
-    /// is argmin's vector algebra and line search bookkeeping.
+    /// which starts from that step's centroids; for L-BFGS, the final projection). The rest
+    /// of an L-BFGS phase is argmin's vector algebra and line search bookkeeping.
     pub projection_seconds: f64,
 }
 
