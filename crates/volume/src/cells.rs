@@ -5,7 +5,8 @@
 //! Everything is gathered in one traversal of the restricted Voronoi diagram of the seeds on
 //! the surface, into flat per-block lists (`RestrictedVoronoi::fold_blocks`: no allocation
 //! per cell), then grouped by seed in block order (so the result does not depend on the
-//! number of threads) and finished per cell in parallel.
+//! number of threads) and finished per cell in parallel, into lists shared by runs of
+//! consecutive cells ([`CellSides`]: again no allocation per cell).
 
 use std::ops::Range;
 use std::sync::Mutex;
@@ -42,24 +43,109 @@ pub(crate) struct PairSide {
     pub ends: Range<u32>,
 }
 
-/// What one surface contributes to one cell.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub(crate) struct CellSide {
+/// What one surface contributes to one cell (a view into [`CellSides`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct CellSide<'a> {
     /// `Σ (1/6) (a − o) · ((b − o) × (c − o))` over the fan triangles of the cell's pieces.
     pub cone: f64,
     /// The walls with every neighbour `j > i` whose bisector the cell's pieces touch, sorted
     /// by neighbour.
-    pub pairs: Vec<PairSide>,
+    pub pairs: &'a [PairSide],
     /// The arc ends of every pair, each pair's starts then its ends (one list per cell, not
     /// two per pair: most pairs hold one start and one end).
-    pub arc_ends: Vec<ArcEnd>,
+    pub arc_ends: &'a [ArcEnd],
     /// Every seed whose bisector the cell's pieces touch (smaller indices too), sorted.
-    pub neighbours: Vec<u32>,
+    pub neighbours: &'a [u32],
     /// Jacobian row (only for `S_new`, when asked): `(vertex k, ∂V_i/∂d_k)` sorted by vertex,
     /// where `d_k` moves vertex `k` along its direction `n_k`.
-    pub jacobian: Vec<(u32, f64)>,
+    pub jacobian: &'a [(u32, f64)],
     /// `σ_i = Σ_T σ_T |T ∩ Ω_i| / |T|` for per-triangle sources `σ_T` (0 without them).
     pub source: f64,
+}
+
+/// What one surface contributes to every cell, [`CellSide`] by seed. The lists of a run of
+/// [`CELLS_PER_RUN`] consecutive cells are stored end to end: a list per cell cost an
+/// allocation and a free per cell and list, every evaluation.
+#[derive(Debug, Default)]
+pub(crate) struct CellSides {
+    runs: Vec<CellRun>,
+    len: usize,
+}
+
+/// Cells per run of [`CellSides`] (each run is finished by one parallel work item).
+const CELLS_PER_RUN: usize = 256;
+
+/// The lists of one run of cells, each cell's items consecutive, in cell order.
+#[derive(Debug, Default)]
+struct CellRun {
+    cells: Vec<CellExtent>,
+    pairs: Vec<PairSide>,
+    arc_ends: Vec<ArcEnd>,
+    neighbours: Vec<u32>,
+    jacobian: Vec<(u32, f64)>,
+}
+
+/// One cell's sums, and where its items end in its run's lists (they start where the
+/// previous cell's end).
+#[derive(Clone, Copy, Debug)]
+struct CellExtent {
+    cone: f64,
+    source: f64,
+    pairs: u32,
+    arc_ends: u32,
+    neighbours: u32,
+    jacobian: u32,
+}
+
+impl CellRun {
+    /// `run` with its lists emptied (their room kept).
+    fn emptied(mut run: CellRun) -> Self {
+        run.cells.clear();
+        run.pairs.clear();
+        run.arc_ends.clear();
+        run.neighbours.clear();
+        run.jacobian.clear();
+        run
+    }
+
+    /// The ends of the lists as they are now (where a cell started now would start).
+    fn ends(&self) -> [usize; 4] {
+        [
+            self.pairs.len(),
+            self.arc_ends.len(),
+            self.neighbours.len(),
+            self.jacobian.len(),
+        ]
+    }
+}
+
+impl CellSides {
+    /// Cell `i` (`i < len`).
+    pub fn cell(&self, i: usize) -> CellSide<'_> {
+        let run = &self.runs[i / CELLS_PER_RUN];
+        let k = i % CELLS_PER_RUN;
+        let e = run.cells[k];
+        let start = match k {
+            0 => [0; 4],
+            _ => {
+                let p = run.cells[k - 1];
+                [p.pairs, p.arc_ends, p.neighbours, p.jacobian].map(|x| x as usize)
+            }
+        };
+        CellSide {
+            cone: e.cone,
+            pairs: &run.pairs[start[0]..e.pairs as usize],
+            arc_ends: &run.arc_ends[start[1]..e.arc_ends as usize],
+            neighbours: &run.neighbours[start[2]..e.neighbours as usize],
+            jacobian: &run.jacobian[start[3]..e.jacobian as usize],
+            source: e.source,
+        }
+    }
+
+    /// Every cell, in seed order.
+    pub fn iter(&self) -> impl Iterator<Item = CellSide<'_>> + '_ {
+        (0..self.len).map(|i| self.cell(i))
+    }
 }
 
 /// How the Jacobian is formed: per-vertex directions of motion and per-triangle area vectors
@@ -198,12 +284,21 @@ impl CellIntegrator<'_> {
 /// The large lists [`gather`] fills and empties again, kept from one gathering to the next
 /// (an optimisation's every evaluation): allocated afresh each time, lists of megabytes went
 /// back to the system when freed and cost a page fault per 4 KiB when written again. Which
-/// buffer a block gets changes no result.
+/// buffer a block or a run of cells gets changes no result.
 #[derive(Default)]
 pub(crate) struct GatherScratch {
     blocks: Vec<BlockSums>,
     segments: Vec<(u32, Segment)>,
     terms: Vec<(u32, u32, f64)>,
+    /// Runs of cells handed back ([`Self::recycle`]) once their evaluation was done.
+    runs: Vec<CellRun>,
+}
+
+impl GatherScratch {
+    /// Keeps the lists of `cells`, done with, for the next gathering.
+    pub(crate) fn recycle(&mut self, cells: CellSides) {
+        self.runs.extend(cells.runs);
+    }
 }
 
 /// The per-cell contributions of one surface, for every seed (`sources`: one per triangle of
@@ -214,7 +309,7 @@ pub(crate) fn gather(
     seeds: &[DVec3],
     integrator: &CellIntegrator<'_>,
     scratch: &mut GatherScratch,
-) -> Vec<CellSide> {
+) -> CellSides {
     let jacobian = integrator.jacobian;
     // Sized for the block from the start: growing these lists by doubling copied each of
     // them about once more.
@@ -277,23 +372,39 @@ pub(crate) fn gather(
         terms,
     );
     scratch.blocks = blocks;
-    let segment_runs = split_runs(segments, &segment_offsets);
-    let term_runs = split_runs(terms, &term_offsets);
-    segment_runs
-        .into_par_iter()
-        .zip(term_runs)
+    let mut segment_runs = split_runs(segments, &segment_offsets);
+    let mut term_runs = split_runs(terms, &term_offsets);
+    let spare_runs = Mutex::new(std::mem::take(&mut scratch.runs));
+    let runs = segment_runs
+        .par_chunks_mut(CELLS_PER_RUN)
+        .zip(term_runs.par_chunks_mut(CELLS_PER_RUN))
         .enumerate()
-        .map_init(PairScratch::default, |pair_scratch, (i, runs)| {
-            finish_cell(
-                i,
-                (six_cone[i], source[i]),
-                runs,
-                seeds,
-                jacobian.is_some(),
-                pair_scratch,
-            )
-        })
-        .collect()
+        .map_init(
+            PairScratch::default,
+            |pair_scratch, (r, (segments, terms))| {
+                let reused = spare_runs
+                    .lock()
+                    .unwrap_or_else(|poisoned| poisoned.into_inner())
+                    .pop();
+                let mut run = CellRun::emptied(reused.unwrap_or_default());
+                for (k, (segments, terms)) in segments.iter_mut().zip(terms.iter_mut()).enumerate()
+                {
+                    let i = r * CELLS_PER_RUN + k;
+                    finish_cell(
+                        i,
+                        (six_cone[i], source[i]),
+                        (&mut **segments, &mut **terms),
+                        seeds,
+                        jacobian.is_some(),
+                        pair_scratch,
+                        &mut run,
+                    );
+                }
+                run
+            },
+        )
+        .collect();
+    CellSides { runs, len: n }
 }
 
 /// The items of every part, grouped by seed into `out` (a stable counting sort: within a
@@ -379,7 +490,8 @@ fn split_runs<'a, T>(mut items: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [
 type CellRuns<'a> = (&'a mut [(u32, Segment)], &'a mut [(u32, u32, f64)]);
 
 /// Seed `seed`'s side from its sums (six times its cone volume, its share of the sources)
-/// and its runs of bisector segments and Jacobian terms; `scratch` only lends buffers.
+/// and its runs of bisector segments and Jacobian terms, appended to `run` as its next cell;
+/// `scratch` only lends buffers.
 fn finish_cell(
     seed: usize,
     (six_cone, source): (f64, f64),
@@ -387,15 +499,18 @@ fn finish_cell(
     seeds: &[DVec3],
     jacobian: bool,
     scratch: &mut PairScratch,
-) -> CellSide {
+    run: &mut CellRun,
+) {
+    let start = run.ends();
     // Grouped by neighbour, stable: within a pair, traversal order.
     segments.sort_by_key(|s| s.1.neighbour);
-    let mut neighbours: Vec<u32> = segments.iter().map(|s| s.1.neighbour).collect();
-    neighbours.dedup();
+    for s in segments.iter() {
+        if run.neighbours.len() == start[2] || run.neighbours.last() != Some(&s.1.neighbour) {
+            run.neighbours.push(s.1.neighbour);
+        }
+    }
     // Each pair is kept by its smaller seed.
-    let mut pairs = Vec::with_capacity(neighbours.len());
     let mut g = segments.partition_point(|s| s.1.neighbour as usize <= seed);
-    let mut arc_ends = Vec::with_capacity(2 * (segments.len() - g));
     while g < segments.len() {
         let j = segments[g].1.neighbour;
         let mut h = g + 1;
@@ -403,28 +518,30 @@ fn finish_cell(
             h += 1;
         }
         let m = 0.5 * (seeds[seed] + seeds[j as usize]);
-        pairs.push(pair_side(j, m, &segments[g..h], &mut arc_ends, scratch));
+        let pair = pair_side(j, m, &segments[g..h], &mut run.arc_ends, start[1], scratch);
+        run.pairs.push(pair);
         g = h;
     }
-    let mut row: Vec<(u32, f64)> = Vec::with_capacity(if jacobian { terms.len() } else { 0 });
     if jacobian {
         // Stable: repeats of a vertex add up in traversal order.
         terms.sort_by_key(|e| e.1);
         for &(_, vertex, value) in terms.iter() {
-            match row.last_mut() {
-                Some(last) if last.0 == vertex => last.1 += value,
-                _ => row.push((vertex, value)),
+            let repeat = run.jacobian.len() > start[3];
+            match run.jacobian.last_mut() {
+                Some(last) if repeat && last.0 == vertex => last.1 += value,
+                _ => run.jacobian.push((vertex, value)),
             }
         }
     }
-    CellSide {
+    let [pairs, arc_ends, neighbours, jacobian] = run.ends().map(|e| e as u32);
+    run.cells.push(CellExtent {
         cone: six_cone / 6.0,
+        source,
         pairs,
         arc_ends,
         neighbours,
-        jacobian: row,
-        source,
-    }
+        jacobian,
+    });
 }
 
 /// The end of a bisector segment from its vertex label. `at_start` tells whether the vertex
@@ -457,13 +574,14 @@ struct PairScratch {
 }
 
 /// Area vector and arc ends of one pair's segments, the ends appended to `arc_ends` (starts,
-/// then ends). A mesh-edge point where one segment ends and another starts is inside an arc;
+/// then ends; the pair's ranges count from `cell_start`, where the cell's arc ends begin). A mesh-edge point where one segment ends and another starts is inside an arc;
 /// a mesh-edge point left unpaired is on the surface boundary and ends an arc there.
 fn pair_side(
     neighbour: u32,
     m: DVec3,
     segments: &[(u32, Segment)],
     arc_ends: &mut Vec<ArcEnd>,
+    cell_start: usize,
     scratch: &mut PairScratch,
 ) -> PairSide {
     let mut twice_area = DVec3::ZERO;
@@ -521,15 +639,16 @@ fn pair_side(
             g = h;
         }
     }
-    let first = arc_ends.len() as u32;
+    let at = |list: &Vec<ArcEnd>| (list.len() - cell_start) as u32;
+    let first = at(arc_ends);
     arc_ends.extend_from_slice(starts);
-    let middle = arc_ends.len() as u32;
+    let middle = at(arc_ends);
     arc_ends.extend_from_slice(ends);
     PairSide {
         neighbour,
         twice_area,
         starts: first..middle,
-        ends: middle..arc_ends.len() as u32,
+        ends: middle..at(arc_ends),
     }
 }
 

@@ -9,7 +9,7 @@ use meniscus_mesh::TriMesh;
 use meniscus_rvd::{Diagram, RestrictedVoronoi, RvdConfig, Surface, VoronoiSeeds};
 use rayon::prelude::*;
 
-use crate::cells::{CellIntegrator, CellSide, GatherScratch, JacobianInput, gather};
+use crate::cells::{CellIntegrator, CellSides, GatherScratch, JacobianInput, gather};
 use crate::sparse::SparseRows;
 use crate::walls::{
     BetweenFace, ClosingCounts, SurfaceView, WallInput, between_face_volume, wall_volume,
@@ -227,10 +227,10 @@ pub(crate) struct Evaluator<'a> {
     /// The seeds prepared once for the diagrams on `S_adv` and on every moved `S_new`.
     prepared: Prepared<'a>,
     origin: DVec3,
-    adv: Vec<CellSide>,
+    adv: CellSides,
     adv_mesh: &'a TriMesh,
     volume_adv: f64,
-    /// Whether the evaluations subtract the cells' sources (`CellSide::source` of `adv`).
+    /// Whether the evaluations subtract the cells' sources (`source` of `adv`'s cells).
     with_sources: bool,
     /// The gathering's large lists, kept from evaluation to evaluation (only the speed
     /// depends on them).
@@ -366,26 +366,40 @@ impl<'a> Evaluator<'a> {
                 mesh: self.adv_mesh,
             },
         };
-        // Per seed: its cone difference plus its walls with larger neighbours.
-        let per_seed: Vec<(f64, Vec<Wall>, ClosingCounts, Vec<BetweenFace>)> = (0..n)
+        // Per seed: its cone difference plus its walls with larger neighbours, in runs of
+        // seeds whose walls are listed end to end (a list per seed cost an allocation each).
+        let runs: Vec<WallRun> = (0..n.div_ceil(SEEDS_PER_WALL_RUN))
             .into_par_iter()
-            .map(|i| self.cell_walls(&input, i))
+            .map(|r| {
+                let seeds = r * SEEDS_PER_WALL_RUN..n.min((r + 1) * SEEDS_PER_WALL_RUN);
+                let mut run = WallRun::with_capacity(seeds.len());
+                for i in seeds {
+                    self.cell_walls(&input, i, &mut run);
+                }
+                run
+            })
             .collect();
-        let mut volumes: Vec<f64> = per_seed.iter().map(|s| s.0).collect();
+        let mut volumes: Vec<f64> = runs.iter().flat_map(|r| r.values.iter().copied()).collect();
         let mut closings = ClosingCounts::default();
         let mut inexact = vec![false; n];
         let mut walls = 0;
         let mut between: Vec<BetweenFace> = Vec::new();
-        for (i, (_, seed_walls, counts, found)) in per_seed.iter().enumerate() {
-            between.extend_from_slice(found);
-            walls += seed_walls.len();
-            closings.add(counts);
-            for wall in seed_walls {
-                volumes[wall.neighbour as usize] -= wall.volume;
-                if !wall.exact {
-                    inexact[i] = true;
-                    inexact[wall.neighbour as usize] = true;
+        let mut i = 0;
+        for run in &runs {
+            between.extend_from_slice(&run.between);
+            walls += run.walls.len();
+            closings.add(&run.closings);
+            let mut first = 0;
+            for &end in &run.wall_ends {
+                for wall in &run.walls[first..end as usize] {
+                    volumes[wall.neighbour as usize] -= wall.volume;
+                    if !wall.exact {
+                        inexact[i] = true;
+                        inexact[wall.neighbour as usize] = true;
+                    }
                 }
+                first = end as usize;
+                i += 1;
             }
         }
         // Faces between the surfaces, each once (the first finding in seed order decides).
@@ -408,16 +422,17 @@ impl<'a> Evaluator<'a> {
             }
         }
         if self.with_sources {
-            for (v, cell) in volumes.iter_mut().zip(&self.adv) {
+            for (v, cell) in volumes.iter_mut().zip(self.adv.iter()) {
                 *v -= cell.source;
             }
         }
         let jacobian = jacobian_input.map(|_| VolumeJacobian {
-            rows: SparseRows::from_rows(
-                s_new.vertex_count(),
-                new.iter().map(|c| c.jacobian.as_slice()),
-            ),
+            rows: SparseRows::from_rows(s_new.vertex_count(), new.iter().map(|c| c.jacobian)),
         });
+        self.scratch
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .recycle(new);
         Ok(Evaluation {
             volumes: LocalVolumes {
                 volumes,
@@ -433,18 +448,11 @@ impl<'a> Evaluator<'a> {
         })
     }
 
-    /// `cone_new − cone_adv + Σ_{j>i} W_ij` for seed `i`, its walls and their
-    /// closing counts.
-    fn cell_walls(
-        &self,
-        input: &WallInput<'_>,
-        i: usize,
-    ) -> (f64, Vec<Wall>, ClosingCounts, Vec<BetweenFace>) {
-        let mut between = Vec::new();
-        let (new, adv) = (&input.new.cells[i], &input.adv.cells[i]);
+    /// `cone_new − cone_adv + Σ_{j>i} W_ij` for seed `i`, its walls and their closing
+    /// counts, appended to `run` as its next seed.
+    fn cell_walls(&self, input: &WallInput<'_>, i: usize, run: &mut WallRun) {
+        let (new, adv) = (input.new.cells.cell(i), input.adv.cells.cell(i));
         let mut value = new.cone - adv.cone;
-        let mut walls = Vec::with_capacity(new.pairs.len().max(adv.pairs.len()));
-        let mut counts = ClosingCounts::default();
         // Every neighbour j > i with an arc on either surface, in increasing order: the
         // union of the two surfaces' pair lists, each sorted by neighbour.
         let (mut a, mut b) = (new.pairs.iter().peekable(), adv.pairs.iter().peekable());
@@ -456,18 +464,52 @@ impl<'a> Evaluator<'a> {
         } {
             a.next_if(|p| p.neighbour == j);
             b.next_if(|q| q.neighbour == j);
-            let (w, c) = wall_volume(input, i, j as usize, &mut between);
+            let (w, c) = wall_volume(input, i, j as usize, &mut run.between);
             value += w;
-            counts.add(&c);
-            walls.push(Wall {
+            run.closings.add(&c);
+            run.walls.push(Wall {
                 neighbour: j,
                 volume: w,
                 exact: c.is_exact(),
             });
         }
-        (value, walls, counts, between)
+        run.values.push(value);
+        run.wall_ends.push(run.walls.len() as u32);
     }
 }
+
+/// Seeds per parallel work item of the walls.
+const SEEDS_PER_WALL_RUN: usize = 256;
+
+/// The walls of a run of consecutive seeds, in seed order.
+struct WallRun {
+    /// Per seed: `cone_new − cone_adv + Σ_{j>i} W_ij`.
+    values: Vec<f64>,
+    /// Every seed's walls, end to end.
+    walls: Vec<Wall>,
+    /// Per seed: where its walls end in `walls`.
+    wall_ends: Vec<u32>,
+    closings: ClosingCounts,
+    /// Faces between the surfaces, as the walls found them (in seed order).
+    between: Vec<BetweenFace>,
+}
+
+impl WallRun {
+    /// Room for `seeds` seeds of a few walls each.
+    fn with_capacity(seeds: usize) -> Self {
+        WallRun {
+            values: Vec::with_capacity(seeds),
+            walls: Vec::with_capacity(WALLS_PER_SEED * seeds),
+            wall_ends: Vec::with_capacity(seeds),
+            closings: ClosingCounts::default(),
+            between: Vec::new(),
+        }
+    }
+}
+
+/// Walls per seed a [`WallRun`] is first sized for (a cell of a remeshed surface has about
+/// six neighbours, half of them larger).
+const WALLS_PER_SEED: usize = 4;
 
 /// The seeds of an [`Evaluator`], prepared for the kernel: its own, or a caller's.
 pub(crate) enum Prepared<'a> {
@@ -503,7 +545,7 @@ fn surface_cells(
     pieces: PiecesFrom<'_>,
     integrator: &CellIntegrator<'_>,
     scratch: &mut GatherScratch,
-) -> Result<(Vec<CellSide>, Vec<u32>), VolumeError> {
+) -> Result<(CellSides, Vec<u32>), VolumeError> {
     let rvd_error = |source| VolumeError::Rvd {
         surface: role,
         source,

@@ -46,7 +46,7 @@
 use glam::DVec3;
 use meniscus_mesh::TriMesh;
 
-use crate::cells::{ArcEnd, CellSide, PairSide};
+use crate::cells::{ArcEnd, CellSides, PairSide};
 
 /// A Voronoi vertex on a closing path is recomputed from its four seeds only if `|det|` of
 /// the 3×3 system (edge vectors from the first seed) exceeds this fraction of the product of
@@ -97,7 +97,7 @@ impl ClosingCounts {
 
 /// One surface as the walls see it.
 pub(crate) struct SurfaceView<'a> {
-    pub cells: &'a [CellSide],
+    pub cells: &'a CellSides,
     pub mesh: &'a TriMesh,
 }
 
@@ -130,7 +130,7 @@ const NO_ENDS: Ends<'static> = Ends {
 impl<'a> SurfaceView<'a> {
     /// The pair data of `(i, c)` stored with the smaller seed.
     fn pair(&self, a: usize, b: usize) -> Option<&'a PairSide> {
-        let pairs = &self.cells[a].pairs;
+        let pairs = self.cells.cell(a).pairs;
         pairs
             .binary_search_by_key(&(b as u32), |p| p.neighbour)
             .ok()
@@ -144,7 +144,7 @@ impl<'a> SurfaceView<'a> {
         let Some(p) = self.pair(lo, hi) else {
             return NO_ENDS;
         };
-        let list = &self.cells[lo].arc_ends;
+        let list = self.cells.cell(lo).arc_ends;
         let range = |r: &std::ops::Range<u32>| &list[r.start as usize..r.end as usize];
         let (starts, ends) = (range(&p.starts), range(&p.ends));
         if i < c {
@@ -163,7 +163,7 @@ impl WallInput<'_> {
     fn candidates(&self, i: usize, j: usize) -> Vec<u32> {
         let mut all: Vec<u32> = [&self.new, &self.adv]
             .iter()
-            .flat_map(|s| [&s.cells[i], &s.cells[j]])
+            .flat_map(|s| [s.cells.cell(i), s.cells.cell(j)])
             .flat_map(|c| c.neighbours.iter().copied())
             .filter(|&c| c as usize != i && c as usize != j)
             .collect();
