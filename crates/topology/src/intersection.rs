@@ -365,8 +365,16 @@ pub(crate) fn triangles_intersect(
         }
         1 => {
             // The edges opposite the shared vertex decide (see the module documentation).
+            // When one triangle's other corners lie strictly on one side of the other's
+            // plane, it meets that plane at the shared vertex only, so neither edge can meet
+            // the other triangle: the common case on a surface, settled by two predicates.
             let (i, j) = shared[0];
-            segment_meets_triangle(a[(i + 1) % 3], a[(i + 2) % 3], b)
+            let (p, q) = (a[(i + 1) % 3], a[(i + 2) % 3]);
+            let sides = [orient(b[0], b[1], b[2], p), orient(b[0], b[1], b[2], q)];
+            if sides[0] != Sign::Zero && sides[0] == sides[1] {
+                return false;
+            }
+            segment_meets_triangle(p, q, b)
                 || segment_meets_triangle(b[(j + 1) % 3], b[(j + 2) % 3], a)
         }
         2 => {
@@ -487,6 +495,46 @@ mod tests {
                 edges,
                 "{a:?} {b:?}"
             );
+            if edges { meeting += 1 } else { apart += 1 }
+        }
+        assert!(
+            meeting > 1000 && apart > 1000,
+            "{meeting} meeting, {apart} apart"
+        );
+    }
+
+    /// Two triangles sharing one vertex are decided as the two tests of the edges opposite
+    /// it alone decide them, with the rejection of a triangle whose other corners lie
+    /// strictly on one side of the other's plane first: on a coarse lattice, with the shared
+    /// vertex in every position of either triangle.
+    #[test]
+    fn the_shared_vertex_rejection_agrees_with_the_edge_tests() {
+        let mut rng = SplitMix64::new(12);
+        let mut corner = || {
+            let mut q = || (rng.uniform(0.0, 4.0).floor()) / 4.0;
+            DVec3::new(q(), q(), q())
+        };
+        let (mut meeting, mut apart) = (0, 0);
+        for n in 0..20_000 {
+            let s = corner();
+            let (i, j) = (n % 3, (n / 3) % 3);
+            let mut a = [corner(), corner(), corner()];
+            let mut b = [corner(), corner(), corner()];
+            a[i] = s;
+            b[j] = s;
+            if is_degenerate(a)
+                || is_degenerate(b)
+                || a.iter().filter(|&&p| b.contains(&p)).count() != 1
+            {
+                continue;
+            }
+            let mut ti = [0, 1, 2];
+            let mut tj = [3, 4, 5];
+            ti[i] = 9;
+            tj[j] = 9;
+            let edges = segment_meets_triangle(a[(i + 1) % 3], a[(i + 2) % 3], b)
+                || segment_meets_triangle(b[(j + 1) % 3], b[(j + 2) % 3], a);
+            assert_eq!(triangles_intersect(ti, a, tj, b), edges, "{a:?} {b:?}");
             if edges { meeting += 1 } else { apart += 1 }
         }
         assert!(
