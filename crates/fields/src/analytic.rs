@@ -104,18 +104,31 @@ fn enright_trig(a: f64) -> (f64, f64, f64) {
     (s, 2.0 * s * c, c * c - s * s)
 }
 
+/// The Enright velocity at `x` for the time factor `g`.
+#[inline]
+fn enright_velocity(x: DVec3, g: f64) -> DVec3 {
+    let (sx, s2x, _) = enright_trig(x.x);
+    let (sy, s2y, _) = enright_trig(x.y);
+    let (sz, s2z, _) = enright_trig(x.z);
+    DVec3::new(
+        2.0 * sx * sx * s2y * s2z * g,
+        -s2x * sy * sy * s2z * g,
+        -s2x * s2y * sz * sz * g,
+    )
+}
+
 impl VelocityField for EnrightField {
     #[inline]
     fn velocity(&self, x: DVec3, t: f64) -> DVec3 {
+        enright_velocity(x, self.time_factor(t))
+    }
+
+    /// The time factor once for all points.
+    fn velocities(&self, points: &[DVec3], t: f64, out: &mut [DVec3]) {
         let g = self.time_factor(t);
-        let (sx, s2x, _) = enright_trig(x.x);
-        let (sy, s2y, _) = enright_trig(x.y);
-        let (sz, s2z, _) = enright_trig(x.z);
-        DVec3::new(
-            2.0 * sx * sx * s2y * s2z * g,
-            -s2x * sy * sy * s2z * g,
-            -s2x * s2y * sz * sz * g,
-        )
+        for (x, u) in points.iter().zip(out) {
+            *u = enright_velocity(*x, g);
+        }
     }
 
     fn jacobian(&self, x: DVec3, t: f64) -> Option<DMat3> {

@@ -18,6 +18,15 @@ pub trait VelocityField: Send + Sync {
     /// The velocity at position `x` and time `t`.
     fn velocity(&self, x: DVec3, t: f64) -> DVec3;
 
+    /// The velocities at `points`, all at time `t`, written to `out` (as many as both hold):
+    /// each the same bits as [`Self::velocity`] gives. A field whose work at one time is
+    /// partly shared by all points (a time modulation, say) overrides it to do that once.
+    fn velocities(&self, points: &[DVec3], t: f64, out: &mut [DVec3]) {
+        for (x, u) in points.iter().zip(out) {
+            *u = self.velocity(*x, t);
+        }
+    }
+
     /// The analytic velocity gradient at `(x, t)`, if the field knows it.
     ///
     /// Convention: column `j` is `∂u/∂x_j`, so `J * dx` is the first-order change of the
@@ -38,6 +47,9 @@ macro_rules! forward_velocity_field {
         impl<F: VelocityField + ?Sized> VelocityField for $pointer {
             fn velocity(&self, x: DVec3, t: f64) -> DVec3 {
                 (**self).velocity(x, t)
+            }
+            fn velocities(&self, points: &[DVec3], t: f64, out: &mut [DVec3]) {
+                (**self).velocities(points, t, out)
             }
             fn jacobian(&self, x: DVec3, t: f64) -> Option<DMat3> {
                 (**self).jacobian(x, t)

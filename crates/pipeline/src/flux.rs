@@ -152,10 +152,11 @@ fn triangle_flux(
 ) -> Result<f64, DVec3> {
     // n dA integrated over the triangle: half the cross product.
     let area_normal = 0.5 * (b - a).cross(c - a);
+    let points = rule.map(|([la, lb, lc], _)| la * a + lb * b + lc * c);
+    let mut velocities = [DVec3::ZERO; 7];
+    field.velocities(&points, t, &mut velocities);
     let mut flux = 0.0;
-    for &([la, lb, lc], w) in rule {
-        let x = la * a + lb * b + lc * c;
-        let u = field.velocity(x, t);
+    for ((&(_, w), x), u) in rule.iter().zip(points).zip(velocities) {
         if !u.is_finite() {
             return Err(x);
         }
