@@ -140,21 +140,32 @@ impl<'a> SurfaceView<'a> {
     /// The arc ends of `(i, c)` seen from cell `i` (the smaller seed stores the pair; seen
     /// from the larger one, every arc runs backwards, so starts and ends swap).
     fn ends(&self, i: usize, c: usize) -> Ends<'a> {
+        self.pair_and_ends(i, c).1
+    }
+
+    /// The pair data of `(i, c)` and its arc ends seen from cell `i` ([`Self::pair`] and
+    /// [`Self::ends`], reading the cell once).
+    fn pair_and_ends(&self, i: usize, c: usize) -> (Option<&'a PairSide>, Ends<'a>) {
         let (lo, hi) = (i.min(c), i.max(c));
-        let Some(p) = self.pair(lo, hi) else {
-            return NO_ENDS;
+        let cell = self.cells.cell(lo);
+        let Ok(k) = cell
+            .pairs
+            .binary_search_by_key(&(hi as u32), |p| p.neighbour)
+        else {
+            return (None, NO_ENDS);
         };
-        let list = self.cells.cell(lo).arc_ends;
-        let range = |r: &std::ops::Range<u32>| &list[r.start as usize..r.end as usize];
+        let p = &cell.pairs[k];
+        let range = |r: &std::ops::Range<u32>| &cell.arc_ends[r.start as usize..r.end as usize];
         let (starts, ends) = (range(&p.starts), range(&p.ends));
-        if i < c {
+        let ends = if i < c {
             Ends { starts, ends }
         } else {
             Ends {
                 starts: ends,
                 ends: starts,
             }
-        }
+        };
+        (Some(p), ends)
     }
 }
 
@@ -183,8 +194,8 @@ pub(crate) fn wall_volume(
 ) -> (f64, ClosingCounts) {
     let seeds = input.seeds;
     let m = 0.5 * (seeds[i] + seeds[j]);
-    let new = input.new.pair(i, j);
-    let adv = input.adv.pair(i, j);
+    let (new, new_ends) = input.new.pair_and_ends(i, j);
+    let (adv, adv_ends) = input.adv.pair_and_ends(i, j);
     let mut twice = DVec3::ZERO;
     if let Some(p) = new {
         twice -= p.twice_area;
@@ -192,8 +203,6 @@ pub(crate) fn wall_volume(
     if let Some(p) = adv {
         twice += p.twice_area;
     }
-    let new_ends = input.new.ends(i, j);
-    let adv_ends = input.adv.ends(i, j);
     let mut counts = ClosingCounts::default();
     if let Some(closing) = along_edges(new_ends, adv_ends, m) {
         twice += closing;
