@@ -180,8 +180,13 @@ struct Segment {
 struct BlockSums {
     /// Per piece: its seed, six times its cone volume, its share of the sources (0 without).
     pieces: Vec<(u32, f64, f64)>,
-    /// Every bisector edge of the block's pieces, with the seed of its piece.
+    /// Every bisector edge of the block's pieces towards a larger seed, with the seed of its
+    /// piece (the pair is kept by its smaller seed).
     segments: Vec<(u32, Segment)>,
+    /// `(seed, neighbour)` of every bisector edge towards a smaller seed: the cell needs
+    /// only the neighbour of these, and the segments' points and ends would be carried to
+    /// the grouping by seed for nothing.
+    smaller: Vec<(u32, u32)>,
     /// Jacobian terms `(seed, vertex, value)`, with repeats.
     jacobian: Vec<(u32, u32, f64)>,
 }
@@ -201,6 +206,7 @@ impl BlockSums {
             Some(mut sums) => {
                 sums.pieces.clear();
                 sums.segments.clear();
+                sums.smaller.clear();
                 sums.jacobian.clear();
                 sums
             }
@@ -214,7 +220,8 @@ impl BlockSums {
         let pieces = PIECES_PER_TRIANGLE * triangles;
         Self {
             pieces: Vec::with_capacity(pieces),
-            segments: Vec::with_capacity(SEGMENTS_PER_PIECE * pieces),
+            segments: Vec::with_capacity(SEGMENTS_PER_PIECE * pieces / 2),
+            smaller: Vec::with_capacity(SEGMENTS_PER_PIECE * pieces / 2),
             jacobian: Vec::with_capacity(if jacobian {
                 TERMS_PER_PIECE * pieces
             } else {
@@ -266,6 +273,10 @@ impl CellIntegrator<'_> {
             let EdgeSupport::Bisector(j) = piece.edge_support(k) else {
                 continue;
             };
+            if j < seed {
+                sums.smaller.push((seed, j));
+                continue;
+            }
             let next = (k + 1) % n;
             sums.segments.push((
                 seed,
@@ -289,6 +300,7 @@ impl CellIntegrator<'_> {
 pub(crate) struct GatherScratch {
     blocks: Vec<BlockSums>,
     segments: Vec<(u32, Segment)>,
+    smaller: Vec<(u32, u32)>,
     terms: Vec<(u32, u32, f64)>,
     /// Runs of cells handed back ([`Self::recycle`]) once their evaluation was done.
     runs: Vec<CellRun>,
@@ -358,12 +370,19 @@ pub(crate) fn gather(
         }
     }
     let segments = &mut scratch.segments;
+    let smaller = &mut scratch.smaller;
     let terms = &mut scratch.terms;
     let segment_offsets = by_seed(
         n,
         blocks.iter().map(|b| b.segments.as_slice()),
         |e| e.0,
         segments,
+    );
+    let smaller_offsets = by_seed(
+        n,
+        blocks.iter().map(|b| b.smaller.as_slice()),
+        |e| e.0,
+        smaller,
     );
     let term_offsets = by_seed(
         n,
@@ -373,27 +392,32 @@ pub(crate) fn gather(
     );
     scratch.blocks = blocks;
     let mut segment_runs = split_runs(segments, &segment_offsets);
+    let mut smaller_runs = split_runs(smaller, &smaller_offsets);
     let mut term_runs = split_runs(terms, &term_offsets);
     let spare_runs = Mutex::new(std::mem::take(&mut scratch.runs));
     let runs = segment_runs
         .par_chunks_mut(CELLS_PER_RUN)
+        .zip(smaller_runs.par_chunks_mut(CELLS_PER_RUN))
         .zip(term_runs.par_chunks_mut(CELLS_PER_RUN))
         .enumerate()
         .map_init(
             PairScratch::default,
-            |pair_scratch, (r, (segments, terms))| {
+            |pair_scratch, (r, ((segments, smaller), terms))| {
                 let reused = spare_runs
                     .lock()
                     .unwrap_or_else(|poisoned| poisoned.into_inner())
                     .pop();
                 let mut run = CellRun::emptied(reused.unwrap_or_default());
-                for (k, (segments, terms)) in segments.iter_mut().zip(terms.iter_mut()).enumerate()
-                {
+                let cells = segments
+                    .iter_mut()
+                    .zip(smaller.iter_mut())
+                    .zip(terms.iter_mut());
+                for (k, ((segments, smaller), terms)) in cells.enumerate() {
                     let i = r * CELLS_PER_RUN + k;
                     finish_cell(
                         i,
                         (six_cone[i], source[i]),
-                        (&mut **segments, &mut **terms),
+                        (&mut **segments, &mut **smaller, &mut **terms),
                         seeds,
                         jacobian.is_some(),
                         pair_scratch,
@@ -486,8 +510,13 @@ fn split_runs<'a, T>(mut items: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [
     runs
 }
 
-/// One seed's runs of bisector segments and of Jacobian terms, grouped by [`by_seed`].
-type CellRuns<'a> = (&'a mut [(u32, Segment)], &'a mut [(u32, u32, f64)]);
+/// One seed's runs of bisector segments towards larger seeds, of its smaller neighbours and of
+/// Jacobian terms, grouped by [`by_seed`].
+type CellRuns<'a> = (
+    &'a mut [(u32, Segment)],
+    &'a mut [(u32, u32)],
+    &'a mut [(u32, u32, f64)],
+);
 
 /// Seed `seed`'s side from its sums (six times its cone volume, its share of the sources)
 /// and its runs of bisector segments and Jacobian terms, appended to `run` as its next cell;
@@ -495,22 +524,25 @@ type CellRuns<'a> = (&'a mut [(u32, Segment)], &'a mut [(u32, u32, f64)]);
 fn finish_cell(
     seed: usize,
     (six_cone, source): (f64, f64),
-    (segments, terms): CellRuns<'_>,
+    (segments, smaller, terms): CellRuns<'_>,
     seeds: &[DVec3],
     jacobian: bool,
     scratch: &mut PairScratch,
     run: &mut CellRun,
 ) {
     let start = run.ends();
-    // Grouped by neighbour, stable: within a pair, traversal order.
+    // Grouped by neighbour, stable: within a pair, traversal order. The smaller neighbours
+    // come first in the sorted list, then the larger ones.
+    smaller.sort_unstable_by_key(|e| e.1);
     segments.sort_by_key(|s| s.1.neighbour);
-    for s in segments.iter() {
-        if run.neighbours.len() == start[2] || run.neighbours.last() != Some(&s.1.neighbour) {
-            run.neighbours.push(s.1.neighbour);
+    let neighbours = smaller.iter().map(|e| e.1);
+    for j in neighbours.chain(segments.iter().map(|s| s.1.neighbour)) {
+        if run.neighbours.len() == start[2] || run.neighbours.last() != Some(&j) {
+            run.neighbours.push(j);
         }
     }
-    // Each pair is kept by its smaller seed.
-    let mut g = segments.partition_point(|s| s.1.neighbour as usize <= seed);
+    // Each pair is kept by its smaller seed: these are this cell's.
+    let mut g = 0;
     while g < segments.len() {
         let j = segments[g].1.neighbour;
         let mut h = g + 1;
