@@ -470,31 +470,27 @@ mod tests {
     use super::*;
     use meniscus_mesh::rng::SplitMix64;
 
-    /// Two triangles sharing no vertex are decided as the six edge-against-triangle tests
-    /// alone decide them, with the rejection of a triangle wholly on one side of the other's
-    /// plane first: on a coarse lattice, where corners on the other's plane, touching edges
-    /// and coplanar pairs are common.
-    #[test]
-    fn the_plane_side_rejection_agrees_with_the_edge_tests() {
-        let mut rng = SplitMix64::new(11);
-        let mut corner = || {
-            let mut q = || (rng.uniform(0.0, 4.0).floor()) / 4.0;
-            DVec3::new(q(), q(), q())
-        };
+    /// A corner of the coarse lattice `{0, 1/4, 1/2, 3/4}³`, where corners on the other
+    /// triangle's plane, touching edges and coplanar pairs are common.
+    fn lattice_corner(rng: &mut SplitMix64) -> DVec3 {
+        let mut q = || (rng.uniform(0.0, 4.0).floor()) / 4.0;
+        DVec3::new(q(), q(), q())
+    }
+
+    /// Runs `case` 20,000 times (its draw number given); each gives the pair's triangles,
+    /// the verdict and what the edge tests alone decide, or `None` to skip. They must agree,
+    /// and both outcomes must be common.
+    fn check_against_edge_tests(
+        seed: u64,
+        mut case: impl FnMut(&mut SplitMix64, usize) -> Option<([[DVec3; 3]; 2], bool, bool)>,
+    ) {
+        let mut rng = SplitMix64::new(seed);
         let (mut meeting, mut apart) = (0, 0);
-        for _ in 0..20_000 {
-            let a = [corner(), corner(), corner()];
-            let b = [corner(), corner(), corner()];
-            if is_degenerate(a) || is_degenerate(b) {
+        for n in 0..20_000 {
+            let Some(([a, b], verdict, edges)) = case(&mut rng, n) else {
                 continue;
-            }
-            let edges = (0..3).any(|k| segment_meets_triangle(a[k], a[(k + 1) % 3], b))
-                || (0..3).any(|k| segment_meets_triangle(b[k], b[(k + 1) % 3], a));
-            assert_eq!(
-                triangles_intersect([0, 1, 2], a, [3, 4, 5], b),
-                edges,
-                "{a:?} {b:?}"
-            );
+            };
+            assert_eq!(verdict, edges, "{a:?} {b:?}");
             if edges { meeting += 1 } else { apart += 1 }
         }
         assert!(
@@ -503,43 +499,49 @@ mod tests {
         );
     }
 
+    /// Two triangles sharing no vertex are decided as the six edge-against-triangle tests
+    /// alone decide them, with the rejection of a triangle wholly on one side of the other's
+    /// plane first.
+    #[test]
+    fn the_plane_side_rejection_agrees_with_the_edge_tests() {
+        check_against_edge_tests(11, |rng, _| {
+            let a = [(); 3].map(|_| lattice_corner(rng));
+            let b = [(); 3].map(|_| lattice_corner(rng));
+            if is_degenerate(a) || is_degenerate(b) {
+                return None;
+            }
+            let edges = (0..3).any(|k| segment_meets_triangle(a[k], a[(k + 1) % 3], b))
+                || (0..3).any(|k| segment_meets_triangle(b[k], b[(k + 1) % 3], a));
+            let verdict = triangles_intersect([0, 1, 2], a, [3, 4, 5], b);
+            Some(([a, b], verdict, edges))
+        });
+    }
+
     /// Two triangles sharing one vertex are decided as the two tests of the edges opposite
     /// it alone decide them, with the rejection of a triangle whose other corners lie
-    /// strictly on one side of the other's plane first: on a coarse lattice, with the shared
-    /// vertex in every position of either triangle.
+    /// strictly on one side of the other's plane first, the shared vertex in every position
+    /// of either triangle.
     #[test]
     fn the_shared_vertex_rejection_agrees_with_the_edge_tests() {
-        let mut rng = SplitMix64::new(12);
-        let mut corner = || {
-            let mut q = || (rng.uniform(0.0, 4.0).floor()) / 4.0;
-            DVec3::new(q(), q(), q())
-        };
-        let (mut meeting, mut apart) = (0, 0);
-        for n in 0..20_000 {
-            let s = corner();
+        check_against_edge_tests(12, |rng, n| {
+            let s = lattice_corner(rng);
             let (i, j) = (n % 3, (n / 3) % 3);
-            let mut a = [corner(), corner(), corner()];
-            let mut b = [corner(), corner(), corner()];
+            let mut a = [(); 3].map(|_| lattice_corner(rng));
+            let mut b = [(); 3].map(|_| lattice_corner(rng));
             a[i] = s;
             b[j] = s;
             if is_degenerate(a)
                 || is_degenerate(b)
                 || a.iter().filter(|&&p| b.contains(&p)).count() != 1
             {
-                continue;
+                return None;
             }
-            let mut ti = [0, 1, 2];
-            let mut tj = [3, 4, 5];
+            let (mut ti, mut tj) = ([0, 1, 2], [3, 4, 5]);
             ti[i] = 9;
             tj[j] = 9;
             let edges = segment_meets_triangle(a[(i + 1) % 3], a[(i + 2) % 3], b)
                 || segment_meets_triangle(b[(j + 1) % 3], b[(j + 2) % 3], a);
-            assert_eq!(triangles_intersect(ti, a, tj, b), edges, "{a:?} {b:?}");
-            if edges { meeting += 1 } else { apart += 1 }
-        }
-        assert!(
-            meeting > 1000 && apart > 1000,
-            "{meeting} meeting, {apart} apart"
-        );
+            Some(([a, b], triangles_intersect(ti, a, tj, b), edges))
+        });
     }
 }
