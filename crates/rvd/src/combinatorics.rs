@@ -293,7 +293,7 @@ impl<const D: usize> Diagram<'_, D> {
         let t = piece.triangle;
         let tri = surface.triangles()[t as usize];
         let n = piece.count as usize;
-        let verts = &self.vertices[piece.first as usize..piece.first as usize + n];
+        let verts = self.vertices_of(piece);
         out[0].store(u64::from(t) | (n as u64) << 32, Relaxed);
         out[1].store(u64::from(tri[0]) | u64::from(tri[1]) << 32, Relaxed);
         out[2].store(u64::from(tri[2]), Relaxed);

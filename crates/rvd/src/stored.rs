@@ -19,7 +19,7 @@ pub(crate) struct StoredVertex {
     pub(crate) lout: u32,
 }
 
-/// One stored piece.
+/// One stored piece; its vertices are `count` from `first` in its block's list.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct StoredPiece {
     pub(crate) triangle: u32,
@@ -36,7 +36,9 @@ pub struct Diagram<'s, const D: usize> {
     surface: Cow<'s, Surface<D>>,
     seeds: Vec<Point<D>>,
     pub(crate) pieces: Vec<StoredPiece>,
-    pub(crate) vertices: Vec<StoredVertex>,
+    /// The pieces' vertices, one list per block of [`BLOCK_TRIANGLES`] triangles, as the
+    /// traversal wrote them (joined into one, megabytes were copied to fresh pages).
+    block_vertices: Vec<Vec<StoredVertex>>,
     /// Piece indices grouped by seed (seed order, then triangle order).
     by_seed: Vec<u32>,
     seed_offsets: Vec<u32>,
@@ -85,14 +87,10 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             })
             .collect();
         let mut pieces = Vec::with_capacity(blocks.iter().map(|b| b.0.len()).sum());
-        let mut vertices = Vec::with_capacity(blocks.iter().map(|b| b.1.len()).sum());
+        let mut block_vertices = Vec::with_capacity(blocks.len());
         for (bp, bv) in blocks {
-            let offset = vertices.len() as u32;
-            pieces.extend(bp.into_iter().map(|mut p| {
-                p.first += offset;
-                p
-            }));
-            vertices.extend(bv);
+            pieces.extend(bp);
+            block_vertices.push(bv);
         }
         let n = self.seeds().len();
         let mut seed_offsets = vec![0u32; n + 1];
@@ -113,7 +111,7 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
             surface: Cow::Borrowed(surface),
             seeds: self.seeds().to_vec(),
             pieces,
-            vertices,
+            block_vertices,
             by_seed,
             seed_offsets,
         }
@@ -139,6 +137,13 @@ impl<'s, const D: usize> Diagram<'s, D> {
 }
 
 impl<const D: usize> Diagram<'_, D> {
+    /// The vertices of stored piece `p`.
+    #[inline]
+    pub(crate) fn vertices_of(&self, p: &StoredPiece) -> &[StoredVertex] {
+        let block = &self.block_vertices[p.triangle as usize / BLOCK_TRIANGLES];
+        &block[p.first as usize..(p.first + p.count) as usize]
+    }
+
     /// The surface.
     pub fn surface(&self) -> &Surface<D> {
         &self.surface
@@ -150,7 +155,7 @@ impl<const D: usize> Diagram<'_, D> {
             surface: Cow::Owned(self.surface.into_owned()),
             seeds: self.seeds,
             pieces: self.pieces,
-            vertices: self.vertices,
+            block_vertices: self.block_vertices,
             by_seed: self.by_seed,
             seed_offsets: self.seed_offsets,
         }
@@ -230,8 +235,7 @@ impl<const D: usize> PieceBlocks<D> for Diagram<'_, D> {
                             }
                         };
                         verts.clear();
-                        let range = stored.first as usize..(stored.first + stored.count) as usize;
-                        for v in &self.vertices[range] {
+                        for v in self.vertices_of(stored) {
                             let (lin, lout) = (line_of(v.lin), line_of(v.lout));
                             verts.push(Vert::replayed(v.lam, lin, lout));
                         }
@@ -269,7 +273,7 @@ impl<'d, const D: usize> PieceView<'d, D> {
 
     fn vertex(&self, k: usize) -> &'d StoredVertex {
         let p = self.stored();
-        &self.diagram.vertices[p.first as usize + k]
+        &self.diagram.vertices_of(p)[k]
     }
 
     /// Index of this piece in the diagram.
