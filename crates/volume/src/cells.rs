@@ -519,8 +519,8 @@ type CellRuns<'a> = (
 );
 
 /// Seed `seed`'s side from its sums (six times its cone volume, its share of the sources)
-/// and its runs of bisector segments and Jacobian terms, appended to `run` as its next cell;
-/// `scratch` only lends buffers.
+/// and its runs (bisector segments towards larger seeds, smaller neighbours, Jacobian terms),
+/// appended to `run` as its next cell; `scratch` only lends buffers.
 fn finish_cell(
     seed: usize,
     (six_cone, source): (f64, f64),
@@ -558,9 +558,9 @@ fn finish_cell(
         // Stable: repeats of a vertex add up in traversal order.
         terms.sort_by_key(|e| e.1);
         for &(_, vertex, value) in terms.iter() {
-            let repeat = run.jacobian.len() > start[3];
+            let row_started = run.jacobian.len() > start[3];
             match run.jacobian.last_mut() {
-                Some(last) if repeat && last.0 == vertex => last.1 += value,
+                Some(last) if row_started && last.0 == vertex => last.1 += value,
                 _ => run.jacobian.push((vertex, value)),
             }
         }
@@ -606,8 +606,9 @@ struct PairScratch {
 }
 
 /// Area vector and arc ends of one pair's segments, the ends appended to `arc_ends` (starts,
-/// then ends; the pair's ranges count from `cell_start`, where the cell's arc ends begin). A mesh-edge point where one segment ends and another starts is inside an arc;
-/// a mesh-edge point left unpaired is on the surface boundary and ends an arc there.
+/// then ends; the pair's ranges count from `cell_start`, where the cell's arc ends begin).
+/// A mesh-edge point where one segment ends and another starts is inside an arc; a
+/// mesh-edge point left unpaired is on the surface boundary and ends an arc there.
 fn pair_side(
     neighbour: u32,
     m: DVec3,

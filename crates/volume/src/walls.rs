@@ -128,13 +128,9 @@ const NO_ENDS: Ends<'static> = Ends {
 };
 
 impl<'a> SurfaceView<'a> {
-    /// The pair data of `(i, c)` stored with the smaller seed.
+    /// The pair data of `(a, b)`, stored with the smaller seed.
     fn pair(&self, a: usize, b: usize) -> Option<&'a PairSide> {
-        let pairs = self.cells.cell(a).pairs;
-        pairs
-            .binary_search_by_key(&(b as u32), |p| p.neighbour)
-            .ok()
-            .map(|k| &pairs[k])
+        self.pair_and_ends(a, b).0
     }
 
     /// The arc ends of `(i, c)` seen from cell `i` (the smaller seed stores the pair; seen
