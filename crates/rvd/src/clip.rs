@@ -209,7 +209,8 @@ impl<const D: usize> TriangleBall<D> {
             cu += self.centre[d] * u[d];
         }
         let a = d2 - 2.0 * cu - margin;
-        a > 0.0 && a * a > 4.0 * self.radius2 * d2
+        // Both comparisons, one branch (the caller's): the outcome is hard to predict.
+        (a > 0.0) & (a * a > 4.0 * self.radius2 * d2)
     }
 }
 
@@ -278,7 +279,11 @@ impl<const D: usize> Clipper<D> {
     #[inline]
     pub(crate) fn has_reached(&self, s: u32) -> bool {
         if self.reached.len() <= LINEAR_REACHED {
-            self.reached.contains(&s)
+            // Every entry compared, no early exit: the loop's length, not where `s` sits,
+            // decides its branches (the same for the whole triangle).
+            self.reached
+                .iter()
+                .fold(false, |found, &r| found | (r == s))
         } else {
             self.reached_set.contains(&s)
         }
@@ -362,16 +367,12 @@ impl<const D: usize> Clipper<D> {
                     s += y[d] * u[d];
                 }
                 let f = d2 - 2.0 * s;
-                let side = if f > margin {
-                    INSIDE
-                } else if f < -margin {
-                    OUTSIDE
-                } else {
-                    uncertain = true;
-                    UNDECIDED
-                };
-                inside += usize::from(side == INSIDE);
-                *slot = side;
+                // Without branches: which side a vertex is on is as good as random.
+                let (is_in, is_out) = (f > margin, f < -margin);
+                let undecided = !(is_in | is_out);
+                uncertain |= undecided;
+                inside += usize::from(is_in);
+                *slot = u8::from(is_in) * INSIDE + u8::from(undecided) * UNDECIDED;
             }
             if inside == n {
                 continue;
@@ -410,7 +411,7 @@ impl<const D: usize> Clipper<D> {
                 self.count = 0;
                 return;
             }
-            let (r2, err) = self.rebuild(line);
+            let (r2, err) = self.rebuild(line, inside);
             bounds = Bounds::of(r2, err, r_t2);
         }
     }
@@ -554,53 +555,81 @@ impl<const D: usize> Clipper<D> {
         }
     }
 
-    /// Sutherland–Hodgman rebuild of the polygon from `self.sides`; returns the new
-    /// polygon's largest `‖y‖²` and largest vertex error bound (for [`Bounds::of`]).
-    fn rebuild(&mut self, line: Line) -> (f64, f64) {
+    /// Sutherland–Hodgman rebuild of the polygon from `self.sides` (every side decided, `run`
+    /// vertices inside and at least one outside); returns the new polygon's largest `‖y‖²` and
+    /// largest vertex error bound (for [`Bounds::of`]).
+    ///
+    /// The decisions are exact and the polygon convex, so the inside vertices form one
+    /// cyclic run, entered across the edge leaving vertex `entry` and left across the edge
+    /// leaving vertex `exit`. The new polygon is that run with the two crossings, in the order
+    /// a walk from vertex 0 emits them (the order the integrators' fans start from). Which
+    /// vertex is inside is as good as random, so nothing here branches on it: a branch per
+    /// vertex mispredicts often enough to cost more than the rebuild's arithmetic.
+    fn rebuild(&mut self, line: Line, run: usize) -> (f64, f64) {
         let new_line = self.lines.len() as u32;
         self.lines.push(line);
         let n = self.count;
-        // At most every vertex and a crossing after each.
-        self.reserve_slots(2 * n);
+        // The run and the two crossings: at most n + 1 vertices.
+        self.reserve_slots(n + 1);
+        let sides = &self.sides[..n];
+        // Exactly one edge leaves the run and one enters it; an edge from vertex n − 1 to
+        // vertex 0 is the one the loop does not see.
+        let (mut exit, mut entry) = (n - 1, n - 1);
+        for (a, pair) in sides.windows(2).enumerate() {
+            exit = if pair[0] > pair[1] { a } else { exit };
+            entry = if pair[0] < pair[1] { a } else { entry };
+        }
+        debug_assert_eq!(
+            (0..n).filter(|&a| sides[a] != sides[(a + 1) % n]).count(),
+            2,
+            "the inside vertices of a convex polygon form one run"
+        );
+        let leave = self.intersect(self.poly[exit].lout, new_line);
+        let enter = self.intersect(new_line, self.poly[entry].lout);
+        let leave_y = self.offset(&leave.lam);
+        let enter_y = self.offset(&enter.lam);
+        let leave_ys = Offset {
+            y: leave_y,
+            r2: squared_norm(&leave_y),
+        };
+        let enter_ys = Offset {
+            y: enter_y,
+            r2: squared_norm(&enter_y),
+        };
+        // The run starts after `entry` and ends at `exit`.
+        let first = entry + 1;
         let mut next = std::mem::take(&mut self.next);
         let mut next_ys = std::mem::take(&mut self.next_ys);
-        let poly = &self.poly[..n];
-        let ys = &self.ys[..n];
-        let sides = &self.sides[..n];
-        let mut len = 0;
-        let mut r2_max = 0.0f64;
-        let mut err_max = 0.0f64;
-        for a in 0..n {
-            let b = if a + 1 == n { 0 } else { a + 1 };
-            let (ia, ib) = (sides[a] == INSIDE, sides[b] == INSIDE);
-            if ia {
-                let va = &poly[a];
-                next[len] = *va;
-                next_ys[len] = ys[a];
-                len += 1;
-                let r2 = ys[a].r2;
-                r2_max = if r2 > r2_max { r2 } else { r2_max };
-                err_max = if va.err > err_max { va.err } else { err_max };
-            }
-            if ia != ib {
-                let lout = poly[a].lout;
-                let v = if ia {
-                    self.intersect(lout, new_line)
-                } else {
-                    self.intersect(new_line, lout)
-                };
-                let y = self.offset(&v.lam);
-                let mut r2 = 0.0;
-                for d in 0..D {
-                    r2 += y[d] * y[d];
-                }
-                next_ys[len] = Offset { y, r2 };
-                next[len] = v;
-                len += 1;
-                r2_max = if r2 > r2_max { r2 } else { r2_max };
-                err_max = if v.err > err_max { v.err } else { err_max };
-            }
+        let mut r2_max = if leave_ys.r2 > enter_ys.r2 {
+            leave_ys.r2
+        } else {
+            enter_ys.r2
+        };
+        let mut err_max = if leave.err > enter.err {
+            leave.err
+        } else {
+            enter.err
+        };
+        // In walk order the new polygon is a rotation of [enter, the run, leave]: by none
+        // when vertex 0 is outside; when it is inside, so that it comes first. Each vertex
+        // goes to its slot modulo the length, with no branch on which case it is.
+        let len = run + 2;
+        let rotation = if sides[0] == INSIDE { 1 + n - first } else { 0 };
+        for q in 0..run {
+            let src = wrap(first + q, n);
+            let dst = wrap(1 + q + len - rotation, len);
+            let (v, o) = (self.poly[src], self.ys[src]);
+            r2_max = if o.r2 > r2_max { o.r2 } else { r2_max };
+            err_max = if v.err > err_max { v.err } else { err_max };
+            next[dst] = v;
+            next_ys[dst] = o;
         }
+        let at_enter = wrap(len - rotation, len);
+        let at_leave = wrap(run + 1 + len - rotation, len);
+        next[at_enter] = enter;
+        next_ys[at_enter] = enter_ys;
+        next[at_leave] = leave;
+        next_ys[at_leave] = leave_ys;
         self.next = std::mem::replace(&mut self.poly, next);
         self.next_ys = std::mem::replace(&mut self.ys, next_ys);
         self.count = len;
@@ -674,6 +703,21 @@ fn side_of(
     } else {
         exact_side(lines, gi, cell, v, line, original) > 0
     }
+}
+
+/// `i` modulo `n`, for `i < 2n`.
+#[inline(always)]
+fn wrap(i: usize, n: usize) -> usize {
+    if i >= n { i - n } else { i }
+}
+
+#[inline(always)]
+fn squared_norm<const D: usize>(y: &Point<D>) -> f64 {
+    let mut r2 = 0.0;
+    for d in 0..D {
+        r2 += y[d] * y[d];
+    }
+    r2
 }
 
 #[inline(always)]
@@ -764,4 +808,115 @@ fn exact_vertex(lines: &[Line], gi: [f64; 3], lin: u32, lout: u32) -> [f64; 3] {
         return [1.0 / 3.0; 3];
     }
     x.map(|c| c.estimate() / w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use meniscus_mesh::rng::SplitMix64;
+
+    /// What the rebuild must leave: the vertices a walk from vertex 0 of the old polygon
+    /// emits, an inside vertex as it is and a crossing after the vertex whose outgoing edge
+    /// it lies on (the plain Sutherland–Hodgman loop), with the largest `‖y‖²` and error.
+    fn walk_order(clipper: &Clipper<3>, old: &[Vert], sides: &[u8]) -> (Vec<Vert>, f64, f64) {
+        let new_line = (clipper.lines.len() - 1) as u32;
+        let n = old.len();
+        let mut out = Vec::new();
+        for a in 0..n {
+            let (ia, ib) = (sides[a] == INSIDE, sides[(a + 1) % n] == INSIDE);
+            if ia {
+                out.push(old[a]);
+            }
+            if ia != ib {
+                let lout = old[a].lout;
+                out.push(if ia {
+                    clipper.intersect(lout, new_line)
+                } else {
+                    clipper.intersect(new_line, lout)
+                });
+            }
+        }
+        let r2 = out
+            .iter()
+            .map(|v| squared_norm(&clipper.offset(&v.lam)))
+            .fold(0.0, f64::max);
+        let err = out.iter().map(|v| v.err).fold(0.0, f64::max);
+        (out, r2, err)
+    }
+
+    fn same(a: &Vert, b: &Vert) -> bool {
+        a.lam.map(f64::to_bits) == b.lam.map(f64::to_bits)
+            && a.err.to_bits() == b.err.to_bits()
+            && (a.lin, a.lout) == (b.lin, b.lout)
+    }
+
+    /// Random lines cut a triangle again and again; after every cut the polygon must be the
+    /// walk order's, bit for bit (the integrators' fans start at vertex 0, so a rotation
+    /// would change their sums' rounding), whichever vertex the inside run starts at.
+    #[test]
+    fn rebuild_keeps_the_walk_order() {
+        let mut rng = SplitMix64::new(7);
+        let mut clipper = Clipper::<3>::new();
+        clipper.offsets = [[0.1, -0.2, 0.3], [1.3, 0.1, -0.2], [-0.4, 1.1, 0.5]];
+        let mut cuts = 0;
+        let mut rotated = 0;
+        for round in 0..400 {
+            clipper.reset_to_triangle();
+            for m in 0..3 {
+                let y = clipper.offsets[m];
+                clipper.ys[m] = Offset {
+                    y,
+                    r2: squared_norm(&y),
+                };
+            }
+            for _ in 0..8 {
+                // A line through the triangle's middle, keeping about half of it.
+                let row: [f64; 3] = std::array::from_fn(|_| rng.uniform(-1.0, 1.0));
+                let mid = (row[0] + row[1] + row[2]) / 3.0;
+                let row = row.map(|r| r - mid + rng.uniform(-0.2, 0.2));
+                let n = clipper.count;
+                let values: Vec<f64> = clipper.poly[..n]
+                    .iter()
+                    .map(|v| row[0] * v.lam[0] + row[1] * v.lam[1] + row[2] * v.lam[2])
+                    .collect();
+                let inside = values.iter().filter(|&&f| f > 0.0).count();
+                if values.iter().any(|f| f.abs() < 1e-6) || inside == 0 || inside == n {
+                    continue;
+                }
+                for (slot, f) in clipper.sides[..n].iter_mut().zip(&values) {
+                    *slot = if *f > 0.0 { INSIDE } else { OUTSIDE };
+                }
+                rotated += usize::from(clipper.sides[0] == INSIDE);
+                let line = Line {
+                    row,
+                    abs: row.iter().map(|r| r.abs()).sum(),
+                    g: row,
+                    code: round,
+                };
+                let (r2, err) = clipper.rebuild(line, inside);
+                // The rebuild swapped the old polygon into `next`.
+                let old: Vec<Vert> = clipper.next[..n].to_vec();
+                let sides: Vec<u8> = clipper.sides[..n].to_vec();
+                let (want, want_r2, want_err) = walk_order(&clipper, &old, &sides);
+                let got = clipper.polygon();
+                assert_eq!(got.len(), want.len(), "round {round}");
+                assert!(
+                    got.iter().zip(&want).all(|(a, b)| same(a, b)),
+                    "round {round}"
+                );
+                for (k, v) in got.iter().enumerate() {
+                    let y = clipper.offset(&v.lam);
+                    assert_eq!(clipper.ys[k].y, y, "round {round}, vertex {k}");
+                    assert_eq!(clipper.ys[k].r2, squared_norm(&y));
+                }
+                assert_eq!((r2, err), (want_r2, want_err), "round {round}");
+                cuts += 1;
+            }
+        }
+        // Both layouts of the run (holding vertex 0 or not) were exercised, often.
+        assert!(
+            cuts > 1000 && rotated > 300 && cuts - rotated > 300,
+            "{cuts} {rotated}"
+        );
+    }
 }

@@ -275,7 +275,8 @@ impl<'s, const D: usize> RestrictedVoronoi<'s, D> {
                 }
                 for v in 0..clipper.polygon().len() {
                     let code = clipper.lines[clipper.polygon()[v].lout as usize].code;
-                    if !is_edge(code) && !clipper.has_reached(code) {
+                    // One branch, not two: edges and bisectors alternate unpredictably.
+                    if !is_edge(code) & !clipper.has_reached(code) {
                         clipper.reach(code);
                     }
                 }

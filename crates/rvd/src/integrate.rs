@@ -107,12 +107,14 @@ impl<const D: usize> CvtMoments<D> {
 pub(crate) fn chart_moments<const D: usize>(piece: &Piece<'_, D>) -> [f64; 6] {
     let v = piece.verts;
     let o = v[0].lam;
-    let n = v.len();
     let (mut a, mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    let mut x0 = 0.0;
-    let mut y0 = 0.0;
-    for k in 1..=n {
-        let l = if k == n { o } else { v[k].lam };
+    // The two edges at `o` contribute exact zeros (`c = ±0` against sums that start at +0
+    // and so are never −0): the fan starts at the edge from vertex 1 to vertex 2 and stops
+    // before the edge back to `o`, with no branch for the wrap.
+    let mut x0 = v[1].lam[1] - o[1];
+    let mut y0 = v[1].lam[2] - o[2];
+    for vk in &v[2..] {
+        let l = vk.lam;
         let x1 = l[1] - o[1];
         let y1 = l[2] - o[2];
         let c = x0 * y1 - x1 * y0;
