@@ -160,60 +160,6 @@ const LINEAR_REACHED: usize = 32;
 /// Number of extended neighbour lists a worker keeps.
 const EXTENDED_CACHE: usize = 16;
 
-/// A ball holding every polygon vertex of the current triangle, relative to the current
-/// seed: the corners' mean `c` and a radius `ρ'` a little above the largest distance `ρ` from
-/// it to a corner.
-///
-/// A computed vertex is `Σ λ̂_m o_m` (`o_m` the corners' offsets) with barycentric
-/// coordinates `λ̂` that sum to one up to rounding and may fall below zero by their error
-/// bound, at most [`MAX_VERTEX_ERROR`] (larger ones are recomputed exactly), so it lies within
-/// `ρ (1 + 6 MAX_VERTEX_ERROR)` of `c`, up to a rounding of order `ε R_T`; `ρ'` covers both
-/// ([`BALL_RELATIVE_SLACK`], [`BALL_ABSOLUTE_SLACK`] × `R_T`). Then `y·u ≤ c·u + ρ' ‖u‖` at
-/// every vertex `y`, and `d² − 2 (c·u + ρ' d) > margin` implies the half-plane filter's test
-/// at every vertex, up to the rounding of two dot products (of order `ε R_T d`, against a
-/// margin of at least `FILTER_SLACK (Q + 2 d²)`): the ball skips only bisectors the vertex
-/// filter skips, so the results are the same, for one dot product instead of one per vertex.
-struct TriangleBall<const D: usize> {
-    centre: Point<D>,
-    radius2: f64,
-}
-
-/// Relative enlargement of [`TriangleBall`]'s radius: above `6 MAX_VERTEX_ERROR`.
-const BALL_RELATIVE_SLACK: f64 = 1e-8;
-/// Enlargement of [`TriangleBall`]'s radius relative to `R_T`, the largest distance from the
-/// seed to a corner: far above the rounding of a vertex's offset.
-const BALL_ABSOLUTE_SLACK: f64 = 1e-13;
-
-impl<const D: usize> TriangleBall<D> {
-    /// The ball of the triangle with corner offsets `offsets`, `r_t2` = `R_T²`.
-    #[inline]
-    fn of(offsets: &[Point<D>; 3], r_t2: f64) -> Self {
-        let centre: Point<D> =
-            std::array::from_fn(|d| (offsets[0][d] + offsets[1][d] + offsets[2][d]) / 3.0);
-        let rho2 = offsets
-            .iter()
-            .map(|o| squared_distance(o, &centre))
-            .fold(0.0f64, f64::max);
-        let radius = rho2.sqrt() * (1.0 + BALL_RELATIVE_SLACK) + BALL_ABSOLUTE_SLACK * r_t2.sqrt();
-        Self {
-            centre,
-            radius2: radius * radius,
-        }
-    }
-
-    /// Whether `d² − 2 (c·u + ρ' d) > margin` (without a square root: both sides positive).
-    #[inline(always)]
-    fn clears(&self, u: &Point<D>, d2: f64, margin: f64) -> bool {
-        let mut cu = 0.0;
-        for d in 0..D {
-            cu += self.centre[d] * u[d];
-        }
-        let a = d2 - 2.0 * cu - margin;
-        // Both comparisons, one branch (the caller's): the outcome is hard to predict.
-        (a > 0.0) & (a * a > 4.0 * self.radius2 * d2)
-    }
-}
-
 /// Bounds of the current polygon used to skip neighbours (see [`Bounds::of`]).
 #[derive(Clone, Copy)]
 struct Bounds {
@@ -322,7 +268,6 @@ impl<const D: usize> Clipper<D> {
         }
         let r_t2 = max3(gi[0], gi[1], gi[2]);
         let mut bounds = Bounds::of(r_t2, 0.0, r_t2);
-        let ball = TriangleBall::of(&self.offsets, r_t2);
         let list = seeds.list(i);
         let mut pos = 0usize;
         let mut ext: Option<usize> = None;
@@ -348,13 +293,10 @@ impl<const D: usize> Clipper<D> {
             }
             // Half-plane filter: f_ij(x) = d² − 2 (x − p_i)·(p_j − p_i); when it is clearly
             // positive at every vertex (beyond its error bound) the bisector cannot cut: the
-            // exact test would keep every vertex, so skip it. The triangle's ball settles
-            // some neighbours with one dot product (see [`TriangleBall`]); the vertices
-            // decide the rest.
+            // exact test would keep every vertex, so skip it. (A ball around the triangle
+            // settling some neighbours with one dot product cost more in its mispredicted
+            // branch than the vertices' branch-free test it saved.)
             let margin = bounds.slack + 2.0 * FILTER_SLACK * d2;
-            if ball.clears(&u, d2, margin) {
-                continue;
-            }
             // The same bound decides the vertices clearly outside, so only the vertices
             // within it need the barycentric test (exact when that is uncertain too).
             let n = self.count;
