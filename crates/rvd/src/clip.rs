@@ -321,13 +321,17 @@ impl<const D: usize> Clipper<D> {
             }
             let gj = tri.corners.map(|c| squared_distance(c, pj));
             let row = [gj[0] - gi[0], gj[1] - gi[1], gj[2] - gi[2]];
-            let line = Line {
+            // Straight into the line list (taken back if it does not cut): built on the stack
+            // and moved in, its fields' small stores were read back by one wide load, which
+            // stalls store-to-load forwarding.
+            self.lines.push(Line {
                 row,
                 abs: row[0].abs() + row[1].abs() + row[2].abs(),
                 g: gj,
                 code: j,
-            };
+            });
             if uncertain {
+                let (line, lines) = self.lines.split_last().expect("just pushed");
                 for (k, slot) in sides.iter_mut().enumerate() {
                     if *slot != UNDECIDED {
                         continue;
@@ -336,8 +340,8 @@ impl<const D: usize> Clipper<D> {
                     // offset, stalls store-to-load forwarding on this hot path.
                     let side = side_of(
                         &self.poly[k],
-                        &line,
-                        &self.lines,
+                        line,
+                        lines,
                         self.gi,
                         self.cell,
                         &seeds.original,
@@ -346,14 +350,16 @@ impl<const D: usize> Clipper<D> {
                     *slot = if side { INSIDE } else { OUTSIDE };
                 }
                 if inside == n {
+                    self.lines.pop();
                     continue;
                 }
             }
             if inside == 0 {
+                self.lines.pop();
                 self.count = 0;
                 return;
             }
-            let (r2, err) = self.rebuild(line, inside);
+            let (r2, err) = self.rebuild(inside);
             bounds = Bounds::of(r2, err, r_t2);
         }
     }
@@ -497,9 +503,10 @@ impl<const D: usize> Clipper<D> {
         }
     }
 
-    /// Sutherland–Hodgman rebuild of the polygon from `self.sides` (every side decided, `run`
-    /// vertices inside and at least one outside); returns the new polygon's largest `‖y‖²` and
-    /// largest vertex error bound (for [`Bounds::of`]).
+    /// Sutherland–Hodgman rebuild of the polygon by the last line of `self.lines`, from
+    /// `self.sides` (every side decided, `run` vertices inside and at least one outside);
+    /// returns the new polygon's largest `‖y‖²` and largest vertex error bound (for
+    /// [`Bounds::of`]).
     ///
     /// The decisions are exact and the polygon convex, so the inside vertices form one
     /// cyclic run, entered across the edge leaving vertex `entry` and left across the edge
@@ -507,9 +514,8 @@ impl<const D: usize> Clipper<D> {
     /// a walk from vertex 0 emits them (the order the integrators' fans start from). Which
     /// vertex is inside is as good as random, so nothing here branches on it: a branch per
     /// vertex mispredicts often enough to cost more than the rebuild's arithmetic.
-    fn rebuild(&mut self, line: Line, run: usize) -> (f64, f64) {
-        let new_line = self.lines.len() as u32;
-        self.lines.push(line);
+    fn rebuild(&mut self, run: usize) -> (f64, f64) {
+        let new_line = (self.lines.len() - 1) as u32;
         let n = self.count;
         // The run and the two crossings: at most n + 1 vertices.
         self.reserve_slots(n + 1);
@@ -835,7 +841,8 @@ mod tests {
                     g: row,
                     code: round,
                 };
-                let (r2, err) = clipper.rebuild(line, inside);
+                clipper.lines.push(line);
+                let (r2, err) = clipper.rebuild(inside);
                 // The rebuild swapped the old polygon into `next`.
                 let old: Vec<Vert> = clipper.next[..n].to_vec();
                 let sides: Vec<u8> = clipper.sides[..n].to_vec();
