@@ -591,7 +591,10 @@ impl<const D: usize> Clipper<D> {
         std::array::from_fn(|d| lam[0] * o[0][d] + lam[1] * o[1][d] + lam[2] * o[2][d])
     }
 
-    /// The vertex where lines `lin` (incoming) and `lout` (outgoing) meet.
+    /// The vertex where lines `lin` (incoming) and `lout` (outgoing) meet. Inlined into the
+    /// rebuild, its only caller: the passes measured a few per cent faster so (see
+    /// `docs/performance.md`).
+    #[inline(always)]
     fn intersect(&self, lin: u32, lout: u32) -> Vert {
         let a = &self.lines[lin as usize];
         let b = &self.lines[lout as usize];
