@@ -3,7 +3,9 @@
 //! - `advection`: RK4 vertex-steps per second in the Enright field;
 //! - `rvd`: one RVD + centroid pass (neighbour search included) on the 327,680-triangle
 //!   sphere with 10k to 200k seeds (`--seeds 10000,50000`), with its peak memory, and the
-//!   stored diagram and its combinatorics (what the conformation check reads);
+//!   stored diagram and its combinatorics (what the conformation check reads); on other
+//!   icospheres with `--frequency 64,256` (`20 · f²` triangles; default 128), for the
+//!   scaling with the triangle count;
 //! - `remesh`: that sphere remeshed to 100k vertices, 5 Lloyd + 30 L-BFGS, by phase, with
 //!   the quality reached;
 //! - `step`: tracking steps of the Enright scenario by phase (`--steps N`, default 20).
@@ -24,7 +26,7 @@ use crate::{Args, workspace_root};
 
 /// Entry point of `cargo xtask bench`.
 pub fn command(args: &Args) -> Result<(), String> {
-    args.only(&["out", "threads", "seeds", "steps"])?;
+    args.only(&["out", "threads", "seeds", "steps", "frequency"])?;
     let what = args
         .positional
         .first()
@@ -39,12 +41,14 @@ pub fn command(args: &Args) -> Result<(), String> {
         "advection" => serde_json::to_string_pretty(&advection(&threads)?),
         "rvd" => {
             let seeds = list_option(args, "seeds", &[10_000, 50_000, 100_000, 200_000])?;
-            serde_json::to_string_pretty(&rvd(&threads, &seeds)?)
+            let frequencies = frequency_option(args)?;
+            serde_json::to_string_pretty(&rvd(&threads, &seeds, &frequencies)?)
         }
         "rvd-peak" => {
             // One pass in this fresh process: what `rvd` spawns to measure memory.
             let seeds = list_option(args, "seeds", &[10_000])?[0];
-            println!("{}", rvd_peak(seeds, threads[0])?);
+            let frequency = frequency_option(args)?[0];
+            println!("{}", rvd_peak(seeds, threads[0], frequency)?);
             return Ok(());
         }
         "remesh" => serde_json::to_string_pretty(&remesh(&threads)?),
@@ -82,6 +86,25 @@ fn list_option(args: &Args, name: &str, default: &[usize]) -> Result<Vec<usize>,
     }
 }
 
+/// The largest icosphere frequency `bench rvd` accepts: 5,242,880 triangles, about 1.3 GB
+/// with its diagram's working memory.
+const MAX_FREQUENCY: usize = 512;
+
+/// The icosphere frequencies of `--frequency`, each in `1..=`[`MAX_FREQUENCY`]; default the
+/// benchmark sphere's.
+fn frequency_option(args: &Args) -> Result<Vec<u32>, String> {
+    let default = meniscus_rvd::bench::BENCHMARK_FREQUENCY as usize;
+    list_option(args, "frequency", &[default])?
+        .into_iter()
+        .map(|f| {
+            u32::try_from(f)
+                .ok()
+                .filter(|_| f <= MAX_FREQUENCY)
+                .ok_or_else(|| format!("--frequency: {f} is above {MAX_FREQUENCY}"))
+        })
+        .collect()
+}
+
 /// A rayon pool of `threads` threads.
 fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
     rayon::ThreadPoolBuilder::new()
@@ -105,11 +128,16 @@ fn status_bytes(field: &str) -> Option<u64> {
 }
 
 /// Peak resident bytes of one RVD + centroid pass above the resident bytes before it, in
-/// this process (which must not have run a pass before: freed memory stays resident).
-fn rvd_peak(seeds: usize, threads: usize) -> Result<u64, String> {
-    use meniscus_rvd::bench::{benchmark_surface, sphere_seeds, time_cvt_pass};
-    let surface = benchmark_surface();
+/// this process (which must not have run a pass before: freed memory stays resident). Needs
+/// Linux's `/proc/self/clear_refs` to reset the peak after building the surface.
+fn rvd_peak(seeds: usize, threads: usize, frequency: u32) -> Result<u64, String> {
+    use meniscus_rvd::bench::{icosphere_surface, sphere_seeds, time_cvt_pass};
+    let surface = icosphere_surface(frequency);
     let points = sphere_seeds(seeds, 42);
+    // Building the surface peaked higher than what stays resident (the generated mesh is
+    // dropped): reset the peak to the current resident size, so that only the pass counts.
+    std::fs::write("/proc/self/clear_refs", "5")
+        .map_err(|e| format!("cannot reset the peak resident size: {e}"))?;
     let before = status_bytes("VmRSS:").ok_or("no /proc/self/status")?;
     pool(threads)?
         .install(|| time_cvt_pass(&surface, &points, &meniscus_rvd::RvdConfig::default()))
@@ -119,11 +147,12 @@ fn rvd_peak(seeds: usize, threads: usize) -> Result<u64, String> {
 }
 
 /// [`rvd_peak`] in a child process (`cargo xtask bench rvd-peak`); `None` if it fails.
-fn spawn_rvd_peak(seeds: usize, threads: usize) -> Option<u64> {
+fn spawn_rvd_peak(seeds: usize, threads: usize, frequency: u32) -> Option<u64> {
     let exe = std::env::current_exe().ok()?;
     let output = std::process::Command::new(exe)
         .args(["bench", "rvd-peak", "--seeds", &seeds.to_string()])
         .args(["--threads", &threads.to_string()])
+        .args(["--frequency", &frequency.to_string()])
         .output()
         .ok()?;
     if !output.status.success() {
@@ -136,6 +165,8 @@ fn spawn_rvd_peak(seeds: usize, threads: usize) -> Option<u64> {
 #[derive(Serialize)]
 struct RvdFigure {
     seeds: usize,
+    /// The icosphere's frequency (`triangles = 20 · frequency²`).
+    frequency: u32,
     triangles: usize,
     threads: usize,
     repetitions: usize,
@@ -156,35 +187,64 @@ struct RvdFigure {
     pieces: usize,
 }
 
-/// RVD + centroid passes on the benchmark sphere (uniform random seeds, fixed RNG seed).
-fn rvd(threads: &[usize], seed_counts: &[usize]) -> Result<Vec<RvdFigure>, String> {
-    use meniscus_rvd::bench::{benchmark_surface, sphere_seeds, time_cvt_pass};
+/// RVD + centroid passes on icospheres of the given frequencies (the benchmark sphere's by
+/// default), uniform random seeds (fixed RNG seed).
+fn rvd(
+    threads: &[usize],
+    seed_counts: &[usize],
+    frequencies: &[u32],
+) -> Result<Vec<RvdFigure>, String> {
+    // Every surface is built, and its resident memory measured, before any pass: memory a
+    // pass frees stays resident and would hide the next surface's.
+    let mut surfaces = Vec::new();
+    for &frequency in frequencies {
+        let before = status_bytes("VmRSS:");
+        let surface = meniscus_rvd::bench::icosphere_surface(frequency);
+        let bytes_per_triangle = status_bytes("VmRSS:").zip(before).map(|(after, before)| {
+            after.saturating_sub(before) as f64 / surface.triangle_count() as f64
+        });
+        surfaces.push((frequency, surface, bytes_per_triangle));
+    }
+    let mut figures = Vec::new();
+    for (frequency, surface, bytes_per_triangle) in &surfaces {
+        figures.extend(rvd_on(
+            threads,
+            seed_counts,
+            *frequency,
+            surface,
+            *bytes_per_triangle,
+        )?);
+    }
+    Ok(figures)
+}
+
+/// [`rvd`] on `surface`, the icosphere of `frequency`, which takes `surface_bytes_per_triangle`.
+fn rvd_on(
+    threads: &[usize],
+    seed_counts: &[usize],
+    frequency: u32,
+    surface: &meniscus_rvd::Surface<3>,
+    surface_bytes_per_triangle: Option<f64>,
+) -> Result<Vec<RvdFigure>, String> {
+    use meniscus_rvd::bench::{sphere_seeds, time_cvt_pass};
     use meniscus_rvd::{RestrictedVoronoi, RvdConfig};
     const REPETITIONS: usize = 7;
     const STORED_REPETITIONS: usize = 3;
-    let before_surface = status_bytes("VmRSS:");
-    let surface = benchmark_surface();
-    let surface_bytes_per_triangle =
-        status_bytes("VmRSS:")
-            .zip(before_surface)
-            .map(|(after, before)| {
-                after.saturating_sub(before) as f64 / surface.triangle_count() as f64
-            });
     let config = RvdConfig::default();
     let mut figures = Vec::new();
     for &n in seed_counts {
         let seeds = sphere_seeds(n, 42);
         for &t in threads {
             let pool = pool(t)?;
-            let peak = spawn_rvd_peak(n, t);
+            let peak = spawn_rvd_peak(n, t, frequency);
             let figure = pool.install(|| -> Result<RvdFigure, String> {
-                time_cvt_pass(&surface, &seeds, &config).map_err(|e| e.to_string())?;
+                time_cvt_pass(surface, &seeds, &config).map_err(|e| e.to_string())?;
                 let mut total = Vec::new();
                 let mut search = Vec::new();
                 let mut diagram = Vec::new();
                 for _ in 0..REPETITIONS {
                     let (_, timing) =
-                        time_cvt_pass(&surface, &seeds, &config).map_err(|e| e.to_string())?;
+                        time_cvt_pass(surface, &seeds, &config).map_err(|e| e.to_string())?;
                     total.push(timing.total().as_secs_f64());
                     search.push(timing.neighbour_search.as_secs_f64());
                     diagram.push(timing.diagram.as_secs_f64());
@@ -194,7 +254,7 @@ fn rvd(threads: &[usize], seed_counts: &[usize]) -> Result<Vec<RvdFigure>, Strin
                 let mut pieces = 0;
                 for _ in 0..STORED_REPETITIONS {
                     let started = Instant::now();
-                    let rvd = RestrictedVoronoi::new(&surface, &seeds, &config)
+                    let rvd = RestrictedVoronoi::new(surface, &seeds, &config)
                         .map_err(|e| e.to_string())?;
                     let d = rvd.diagram();
                     let built = Instant::now();
@@ -207,6 +267,7 @@ fn rvd(threads: &[usize], seed_counts: &[usize]) -> Result<Vec<RvdFigure>, Strin
                 let fastest = total.iter().copied().fold(f64::INFINITY, f64::min);
                 Ok(RvdFigure {
                     seeds: n,
+                    frequency,
                     triangles: surface.triangle_count(),
                     threads: t,
                     repetitions: REPETITIONS,
@@ -223,7 +284,8 @@ fn rvd(threads: &[usize], seed_counts: &[usize]) -> Result<Vec<RvdFigure>, Strin
                 })
             })?;
             println!(
-                "rvd: {n} seeds, {t} thread(s): median {:.1} ms (search {:.1}, diagram {:.1}), stored {:.1} ms, combinatorics {:.1} ms",
+                "rvd: {n} seeds, {} triangles, {t} thread(s): median {:.1} ms (search {:.1}, diagram {:.1}), stored {:.1} ms, combinatorics {:.1} ms",
+                figure.triangles,
                 figure.median_seconds * 1e3,
                 figure.median_neighbour_search_seconds * 1e3,
                 figure.median_diagram_seconds * 1e3,

@@ -71,12 +71,13 @@ commands:
       'Sphere(center: (0, 0, 0), radius: 1, mean_edge: 0.01)' or 'Torus((center: (0, 0, 0),
       axis: (0, 0, 1), major_radius: 1, minor_radius: 0.3, target_edge: 0.02))'
   bench <advection|rvd|remesh|step> [--out FILE] [--threads N,...] [--seeds N,...]
-        [--steps N]
+        [--frequency F,...] [--steps N]
       throughput figures as JSON (default target/bench/<what>.json) for every thread count
       (default 1,2) in one run, advection and rvd the median of repeated runs: advection, RK4
       vertex-steps per second in the Enright field; rvd, one RVD + centroid pass on the
-      327,680-triangle sphere (--seeds, default 10000,50000,100000,200000) with its peak
-      memory, the stored diagram and its combinatorics; remesh, that sphere remeshed to
+      327,680-triangle sphere (--seeds, default 10000,50000,100000,200000; --frequency
+      for other icospheres of 20·F² triangles, default 128) with its peak memory, the
+      stored diagram and its combinatorics; remesh, that sphere remeshed to
       100k vertices (5 Lloyd + 30 L-BFGS) by phase; step, Enright tracking steps by phase
       (--steps, default 20)
 ";

@@ -5,7 +5,7 @@
 #![allow(clippy::print_stdout)]
 
 use meniscus_rvd::RvdConfig;
-use meniscus_rvd::bench::{benchmark_surface, sphere_seeds, time_cvt_pass};
+use meniscus_rvd::bench::{benchmark_surface, icosphere_surface, sphere_seeds, time_cvt_pass};
 
 fn status_kib(field: &str) -> u64 {
     std::fs::read_to_string("/proc/self/status")
@@ -39,12 +39,7 @@ fn main() {
     let reps: usize = args.get(3).map_or(5, |s| s.parse().unwrap());
     // FREQ=f runs on a smaller icosphere (profiling).
     let surface = match std::env::var("FREQ").ok().and_then(|f| f.parse().ok()) {
-        Some(f) => meniscus_rvd::Surface::from_mesh(&meniscus_mesh::generators::icosphere(
-            glam::DVec3::ZERO,
-            1.0,
-            f,
-        ))
-        .unwrap(),
+        Some(f) => icosphere_surface(f),
         None => benchmark_surface(),
     };
     let seeds = sphere_seeds(n, 42);
@@ -52,6 +47,9 @@ fn main() {
         .num_threads(threads)
         .build()
         .unwrap();
+    // Generating the surface peaked higher than what stays resident: reset the peak (Linux)
+    // so that the figure below is the passes'.
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
     let before = status_kib("VmRSS:");
     // NEIGHBOURS=k overrides the neighbour-list length (tuning).
     let mut config = RvdConfig::default();

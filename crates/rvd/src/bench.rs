@@ -19,7 +19,13 @@ pub const BENCHMARK_FREQUENCY: u32 = 128;
 /// The benchmark surface: the unit icosphere of frequency [`BENCHMARK_FREQUENCY`] at the
 /// origin.
 pub fn benchmark_surface() -> Surface<3> {
-    let mesh = meniscus_mesh::generators::icosphere(DVec3::ZERO, 1.0, BENCHMARK_FREQUENCY);
+    icosphere_surface(BENCHMARK_FREQUENCY)
+}
+
+/// The unit icosphere of `frequency` at the origin, `20 · frequency²` triangles: the
+/// benchmark surface at other resolutions, for the pass's scaling with the triangle count.
+pub fn icosphere_surface(frequency: u32) -> Surface<3> {
+    let mesh = meniscus_mesh::generators::icosphere(DVec3::ZERO, 1.0, frequency);
     Surface::from_mesh(&mesh).expect("the icosphere is a valid surface")
 }
 
