@@ -157,6 +157,10 @@ const UNDECIDED: u8 = 2;
 /// Beyond this many cells in one triangle, membership goes through a hash set.
 const LINEAR_REACHED: usize = 32;
 
+/// Neighbours per group of [`Clipper::group_filter`]: one vector lane each (four f64 lanes
+/// of AVX2), and few read past the polygon's security radius.
+const GROUP: usize = 4;
+
 /// Number of extended neighbour lists a worker keeps.
 const EXTENDED_CACHE: usize = 16;
 
@@ -269,18 +273,39 @@ impl<const D: usize> Clipper<D> {
         let r_t2 = max3(gi[0], gi[1], gi[2]);
         let mut bounds = Bounds::of(r_t2, 0.0, r_t2);
         let list = seeds.list(i);
-        let mut pos = 0usize;
+        // The list is filtered a group at a time ([`Self::group_filter`]): the bits of
+        // `survivors` are the positions, from `base`, still to be tried; `filled` entries have
+        // been filtered, the last with squared distance `last_d2`; `past` once an entry lay
+        // beyond the security radius of the polygon it was filtered against.
+        let (mut survivors, mut base, mut filled) = (0u32, 0usize, 0usize);
+        let (mut past, mut last_d2) = (false, 0.0);
+        let mut pos = list.len();
         let mut ext: Option<usize> = None;
         loop {
-            // The precomputed list first; past it, the extended lists.
-            let j = match list.get(pos) {
-                Some(&j) => j,
-                None => match self.neighbour_beyond(seeds, i, pos, bounds.stop, &mut ext) {
-                    Some(j) => j,
-                    None => break,
-                },
+            let j = loop {
+                if survivors != 0 {
+                    let at = base + survivors.trailing_zeros() as usize;
+                    survivors &= survivors - 1;
+                    break Some(list[at]);
+                }
+                // The last entry filtered is beyond the polygon's security radius (the list is
+                // nearest first): no later one cuts.
+                if past || last_d2 > bounds.stop {
+                    break None;
+                }
+                if filled == list.len() {
+                    // Past the list, still inside the security radius: the extended lists.
+                    let beyond = self.neighbour_beyond(seeds, i, pos, bounds.stop, &mut ext);
+                    pos += 1;
+                    break beyond;
+                }
+                let end = (filled + GROUP).min(list.len());
+                (survivors, past, last_d2) =
+                    self.group_filter(&list[filled..end], pi, seeds, bounds);
+                base = filled;
+                filled = end;
             };
-            pos += 1;
+            let Some(j) = j else { break };
             let pj = &seeds.points[j as usize];
             let mut u = [0.0; D];
             let mut d2 = 0.0;
@@ -362,6 +387,73 @@ impl<const D: usize> Clipper<D> {
             let (r2, err) = self.rebuild(inside);
             bounds = Bounds::of(r2, err, r_t2);
         }
+    }
+
+    /// Which neighbours of `group` (at most [`GROUP`] consecutive entries of the seed's
+    /// list, nearest first) may cut the current polygon, whose bounds are `bounds`, as bits
+    /// by position: those before the first beyond its security radius whose half-plane
+    /// filter does not keep every vertex clearly inside; with whether the group reached past
+    /// that radius (so that no later neighbour cuts), and the squared distance of its last.
+    ///
+    /// A neighbour whose half-plane holds the polygon holds every polygon later clipped from
+    /// it, so the loop in [`Self::clip`] may skip it even after another neighbour of the
+    /// group has cut: skipping what does not cut leaves the same cuts in the same order, the
+    /// same polygon bit for bit. The group's neighbours are filtered side by side, one vector
+    /// lane each, with one branch per vertex for the whole group, where a filter per
+    /// neighbour ends in a branch that is as good as random (does it cut?).
+    #[inline(always)]
+    fn group_filter(
+        &self,
+        group: &[u32],
+        pi: &Point<D>,
+        seeds: &SeedIndex<D>,
+        bounds: Bounds,
+    ) -> (u32, bool, f64) {
+        const L: usize = GROUP;
+        let n = group.len();
+        debug_assert!((1..=L).contains(&n));
+        // A short group fills its last lanes with its last neighbour, masked out below.
+        let mut u = [[0.0; L]; D];
+        for (lane, j) in (0..L).map(|lane| (lane, group[lane.min(n - 1)])) {
+            let pj = &seeds.points[j as usize];
+            for d in 0..D {
+                u[d][lane] = pj[d] - pi[d];
+            }
+        }
+        // The clip loop's sums, term for term: the same `d²`.
+        let mut d2 = [0.0; L];
+        for ud in &u {
+            for lane in 0..L {
+                d2[lane] += ud[lane] * ud[lane];
+            }
+        }
+        // The clip loop's filter at each vertex.
+        let mut margin = [0.0; L];
+        for lane in 0..L {
+            margin[lane] = bounds.slack + 2.0 * FILTER_SLACK * d2[lane];
+        }
+        let mut keeps = [true; L];
+        for Offset { y, .. } in &self.ys[..self.count] {
+            let mut s = [0.0; L];
+            for (ud, &yd) in u.iter().zip(y) {
+                for lane in 0..L {
+                    s[lane] += yd * ud[lane];
+                }
+            }
+            for lane in 0..L {
+                keeps[lane] &= d2[lane] - 2.0 * s[lane] > margin[lane];
+            }
+        }
+        let (mut may_cut, mut beyond) = (0u32, 0u32);
+        for lane in 0..L {
+            may_cut |= u32::from(!keeps[lane]) << lane;
+            beyond |= u32::from(d2[lane] > bounds.stop) << lane;
+        }
+        let valid = (1u32 << n) - 1;
+        beyond &= valid;
+        // The positions before the first one beyond the radius.
+        let before = (beyond & beyond.wrapping_neg()).wrapping_sub(1) & valid;
+        (may_cut & before, beyond != 0, d2[n - 1])
     }
 
     /// Makes the whole triangle the polygon of internal seed `i`, without clipping: for a
@@ -793,6 +885,104 @@ mod tests {
             .fold(0.0, f64::max);
         let err = out.iter().map(|v| v.err).fold(0.0, f64::max);
         (out, r2, err)
+    }
+
+    /// Every neighbour the group filter lets the clip skip keeps the polygon: each vertex of
+    /// the whole triangle and of every clipped polygon lies inside its bisector, by the exact
+    /// test; and a group reported past the security radius holds a neighbour beyond it.
+    /// Random seeds around a random triangle, every seed's cell clipped.
+    #[test]
+    fn group_filter_skips_only_neighbours_that_keep_the_polygon() {
+        let mut rng = SplitMix64::new(5);
+        let (mut skipped, mut kept, mut polygons) = (0, 0, 0);
+        for round in 0..20 {
+            let corners: Vec<Point<3>> = (0..3)
+                .map(|_| std::array::from_fn(|_| rng.uniform(-1.0, 1.0)))
+                .collect();
+            let surface = Surface::try_new(corners, vec![[0, 1, 2]]).expect("one triangle");
+            let points: Vec<Point<3>> = (0..80)
+                .map(|_| std::array::from_fn(|_| rng.uniform(-1.5, 1.5)))
+                .collect();
+            let seeds = SeedIndex::build(&points, &crate::RvdConfig::default()).expect("seeds");
+            let tri = Tri::new(&surface, 0);
+            let mut clipper = Clipper::<3>::new();
+            for i in 0..points.len() as u32 {
+                let pi = seeds.points[i as usize];
+                // The whole triangle, then the clipped cell.
+                for clipped in [false, true] {
+                    if clipped {
+                        clipper.clip(&tri, i, &seeds);
+                    } else {
+                        clipper.gi = tri.corners.map(|c| squared_distance(c, &pi));
+                        clipper.offsets = std::array::from_fn(|m| {
+                            std::array::from_fn(|d| tri.corners[m][d] - pi[d])
+                        });
+                        clipper.reset_to_triangle();
+                        for m in 0..3 {
+                            clipper.ys[m] = Offset {
+                                y: clipper.offsets[m],
+                                r2: clipper.gi[m],
+                            };
+                        }
+                    }
+                    let n = clipper.count;
+                    if n < 3 {
+                        continue;
+                    }
+                    polygons += 1;
+                    let r2 = clipper.ys[..n].iter().fold(0.0f64, |a, o| a.max(o.r2));
+                    let err = clipper.poly[..n].iter().fold(0.0f64, |a, v| a.max(v.err));
+                    let r_t2 = max3(clipper.gi[0], clipper.gi[1], clipper.gi[2]);
+                    let bounds = Bounds::of(r2, err, r_t2);
+                    let list = seeds.list(i);
+                    for (g, group) in list.chunks(GROUP).enumerate() {
+                        let (may_cut, past, _) = clipper.group_filter(group, &pi, &seeds, bounds);
+                        for (lane, &j) in group.iter().enumerate() {
+                            let pj = &seeds.points[j as usize];
+                            if past && squared_distance(&pi, pj) > bounds.stop {
+                                // Beyond the radius: nothing from here on needs a check.
+                                break;
+                            }
+                            if may_cut >> lane & 1 == 1 {
+                                kept += 1;
+                                continue;
+                            }
+                            skipped += 1;
+                            let gj = tri.corners.map(|c| squared_distance(c, pj));
+                            let row = [0, 1, 2].map(|m| gj[m] - clipper.gi[m]);
+                            let line = Line {
+                                row,
+                                abs: row.iter().map(|r| r.abs()).sum(),
+                                g: gj,
+                                code: j,
+                            };
+                            for v in &clipper.poly[..n] {
+                                let side = exact_side(
+                                    &clipper.lines,
+                                    clipper.gi,
+                                    i,
+                                    v,
+                                    &line,
+                                    &seeds.original,
+                                );
+                                assert_eq!(side, 1, "round {round}, seed {i}, group {g}");
+                            }
+                        }
+                        if past {
+                            let beyond = group.iter().any(|&j| {
+                                squared_distance(&pi, &seeds.points[j as usize]) > bounds.stop
+                            });
+                            assert!(beyond, "round {round}, seed {i}, group {g}");
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            polygons > 500 && skipped > 1000 && kept > 500,
+            "{polygons} {skipped} {kept}"
+        );
     }
 
     fn same(a: &Vert, b: &Vert) -> bool {
