@@ -86,8 +86,7 @@ fn list_option(args: &Args, name: &str, default: &[usize]) -> Result<Vec<usize>,
     }
 }
 
-/// The largest icosphere frequency `bench rvd` accepts: 5,242,880 triangles, about 1.3 GB
-/// with its diagram's working memory.
+/// The largest icosphere frequency `bench rvd` accepts: 5,242,880 triangles.
 const MAX_FREQUENCY: usize = 512;
 
 /// The icosphere frequencies of `--frequency`, each in `1..=`[`MAX_FREQUENCY`]; default the
@@ -218,7 +217,8 @@ fn rvd(
     Ok(figures)
 }
 
-/// [`rvd`] on `surface`, the icosphere of `frequency`, which takes `surface_bytes_per_triangle`.
+/// [`rvd`] on `surface`, the icosphere of `frequency`, whose resident size per triangle was
+/// measured as `surface_bytes_per_triangle`.
 fn rvd_on(
     threads: &[usize],
     seed_counts: &[usize],
